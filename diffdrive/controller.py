@@ -1,0 +1,17 @@
+"""The line-following controller, eq. (9), with an optional driver voltage limit."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from diffdrive.params import Params
+
+
+def voltages(p: Params, Delta):
+    """U1 = U0 + k Delta, U2 = U0 - k Delta  (eq. 9), clipped to |U| <= U_max.
+
+    Delta in metres; k acts per `delta_unit` of Delta (the paper leaves the unit open), so the
+    gain per metre is ``k / delta_unit``. Returns (U1, U2) in volts.
+    """
+    kD = p.k_SI * np.asarray(Delta, float)  # eq. (9)
+    return np.clip(p.U0 + kD, -p.U_max, p.U_max), np.clip(p.U0 - kD, -p.U_max, p.U_max)

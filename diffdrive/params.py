@@ -1,0 +1,248 @@
+"""The robot's parameters: one frozen object that flows through both models.
+
+Field names are the paper's symbols (Bartenev, Yatsun, Al-Ezzi 2011, section "results of
+modelling"); defaults are the paper's values. Everything is SI:
+
+======================  =====  ==========================================================
+field                   unit   meaning
+======================  =====  ==========================================================
+m1                      kg     platform + motor stators
+mk                      kg     one wheel + its motor rotor
+J1                      kg m2  whole robot about the vertical axis through its centre of mass C1
+Jky                     kg m2  one wheel about its axle
+Jry                     kg m2  one motor rotor about its axis
+n                       1      gear ratio (motor turns per wheel turn)
+a                       m      AC1: axle midpoint A to centre of mass C1 (C1 ahead of A)
+a1                      m      C1C2: centre of mass to the smooth support C2 (C2 ahead of C1)
+c                       V s    electromechanical constant (back-EMF constant = torque constant, N m/A)
+L                       H      circuit inductance
+R                       Ohm    rotor-circuit resistance
+l                       m      half the distance between the wheels
+r                       m      wheel radius
+f                       1      sliding (Coulomb) friction coefficient wheel-floor
+delta                   m      rolling-friction coefficient (lever arm of the normal force)
+k                       V      controller gain of eq. (9), per ``delta_unit`` of Delta
+U0                      V      base voltage of eq. (9)
+g                       m/s2   gravity
+h                       m      height of C1 above the floor (paper: h = r, see eq. 12/13)
+sensor_distance         m      distance of the sensor-bar midpoint C5 ahead of A, along x1
+sensor_halfwidth        m      half-length of the sensor bar (line lost beyond it)
+delta_unit              m      the unit in which Delta enters eq. (9): 0.01 m = k is per centimetre
+U_max                   V      driver voltage limit, |U_k| <= U_max (inf = no limit, as in the paper)
+control_rate            Hz     rate at which a discrete-time model samples eq. (9) (MuJoCo runs)
+gyroscopic              --     "as_printed" (m1 in the Omega^2, V Omega terms of eq. 3, as the paper)
+                               or "consistent" (m1 + 2 mk, from C1 being the whole robot's centre)
+======================  =====  ==========================================================
+
+The sensor geometry and the unit of k are not in the paper; ``docs/controller.md`` derives them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+from diffdrive.errors import UserError
+
+GYROSCOPIC_OPTIONS = ("as_printed", "consistent")
+
+# unit and allowed range of each numeric field: (unit, kind) with kind in
+# "pos" (> 0), "nonneg" (>= 0), "any" (finite)
+_SPEC: dict[str, tuple[str, str, str]] = {
+    "m1": ("kg", "pos", "platform + motor stators"),
+    "mk": ("kg", "pos", "one wheel + its rotor"),
+    "J1": ("kg m^2", "pos", "robot yaw inertia about C1"),
+    "Jky": ("kg m^2", "pos", "wheel spin inertia"),
+    "Jry": ("kg m^2", "pos", "rotor inertia"),
+    "n": ("1", "pos", "gear ratio"),
+    "a": ("m", "nonneg", "AC1, axle midpoint to centre of mass"),
+    "a1": ("m", "pos", "C1C2, centre of mass to smooth support"),
+    "c": ("V s", "pos", "electromechanical constant"),
+    "L": ("H", "pos", "circuit inductance"),
+    "R": ("Ohm", "pos", "circuit resistance"),
+    "l": ("m", "pos", "half track width"),
+    "r": ("m", "pos", "wheel radius"),
+    "f": ("1", "nonneg", "sliding friction coefficient"),
+    "delta": ("m", "nonneg", "rolling friction coefficient"),
+    "k": ("V per delta_unit", "any", "controller gain, eq. (9)"),
+    "U0": ("V", "any", "base voltage, eq. (9)"),
+    "g": ("m/s^2", "pos", "gravity"),
+    "h": ("m", "pos", "centre-of-mass height"),
+    "sensor_distance": ("m", "pos", "sensor bar C5 ahead of A"),
+    "sensor_halfwidth": ("m", "pos", "sensor bar half-length"),
+    "delta_unit": ("m", "pos", "unit of Delta in eq. (9)"),
+    "U_max": ("V", "pos", "driver voltage limit (inf: none)"),
+    "control_rate": ("Hz", "pos", "controller sampling rate of discrete-time runs"),
+}
+
+
+@dataclass(frozen=True)
+class Params:
+    """The paper's parameter set (see the module docstring for units). Frozen; use `replace`."""
+
+    m1: float = 4.15
+    mk: float = 1.1
+    J1: float = 0.7
+    Jky: float = 0.00028
+    Jry: float = 0.00003
+    n: float = 5.0
+    a: float = 0.15
+    a1: float = 0.25
+    c: float = 0.01
+    L: float = 0.0002
+    R: float = 1.0
+    l: float = 0.2
+    r: float = 0.075
+    f: float = 0.7
+    delta: float = 0.00075
+    k: float = 1.9
+    U0: float = 3.2
+    g: float = 9.81
+    h: float = 0.075
+    sensor_distance: float = 2.0
+    sensor_halfwidth: float = 0.15
+    delta_unit: float = 0.01
+    U_max: float = math.inf
+    control_rate: float = 1000.0
+    gyroscopic: str = "as_printed"
+
+    def __post_init__(self) -> None:
+        for name, (unit, kind, _) in _SPEC.items():
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise UserError(f"parameter {name}: expected a number in {unit}, got {value!r}")
+            object.__setattr__(self, name, float(value))
+            value = float(value)
+            if math.isnan(value) or (math.isinf(value) and name != "U_max"):
+                raise UserError(f"parameter {name} = {value} {unit}: must be finite")
+            if kind == "pos" and not value > 0:
+                raise UserError(f"parameter {name} = {value} {unit}: must be > 0")
+            if kind == "nonneg" and not value >= 0:
+                raise UserError(f"parameter {name} = {value} {unit}: must be >= 0")
+        if self.gyroscopic not in GYROSCOPIC_OPTIONS:
+            raise UserError(
+                f"parameter gyroscopic = {self.gyroscopic!r}: must be one of {', '.join(GYROSCOPIC_OPTIONS)}"
+            )
+
+    # ---- derived quantities of eq. (3) and (11) -------------------------------------------
+    @property
+    def M(self) -> float:
+        """Whole robot's mass m1 + 2 mk, kg (the mass in eqs. 5, 8, 11)."""
+        return self.m1 + 2.0 * self.mk
+
+    @property
+    def Jy(self) -> float:
+        """Reduced wheel inertia Jy = Jky + n^2 Jry, kg m^2 (eq. 3)."""
+        return self.Jky + self.n**2 * self.Jry
+
+    @property
+    def m(self) -> float:
+        """Reduced mass m = m1 + 2 mk + 2 Jy / r^2, kg (eq. 3)."""
+        return self.M + 2.0 * self.Jy / self.r**2
+
+    @property
+    def J(self) -> float:
+        """Reduced yaw inertia about A, J = J1 + (m1 + 2 mk) a^2 + 2 (Jy / r^2) l^2, kg m^2 (eq. 3)."""
+        return self.J1 + self.M * self.a**2 + 2.0 * self.Jy / self.r**2 * self.l**2
+
+    @property
+    def m_gyro(self) -> float:
+        """Mass in the Omega^2 and V Omega terms of eq. (3): m1 as printed, m1 + 2 mk if consistent, kg."""
+        return self.m1 if self.gyroscopic == "as_printed" else self.M
+
+    @property
+    def Ns(self) -> float:
+        """Each wheel's normal force at rest, Ns = (m1 + 2 mk) g a1 / (2 (a + a1)), N (eq. 11)."""
+        return self.M * self.g * self.a1 / (2.0 * (self.a + self.a1))
+
+    @property
+    def N_caster_static(self) -> float:
+        """The smooth support's normal force at rest, (m1 + 2 mk) g a / (a + a1), N."""
+        return self.M * self.g * self.a / (self.a + self.a1)
+
+    @property
+    def k_SI(self) -> float:
+        """Gain of eq. (9) per metre of Delta, V/m."""
+        return self.k / self.delta_unit
+
+    # ---- construction and I/O --------------------------------------------------------------
+    def replace(self, **changes) -> Params:
+        """A copy with some fields changed; unknown names give a clear error."""
+        _check_names(changes)
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return {fl.name: getattr(self, fl.name) for fl in fields(self)}
+
+    @classmethod
+    def from_dict(cls, values: dict) -> Params:
+        _check_names(values)
+        return cls(**values)
+
+    def save_toml(self, path: str | Path) -> None:
+        lines = ["# diffdrive parameter set (SI units, see `diffdrive params`)"]
+        for name, value in self.to_dict().items():
+            if isinstance(value, str):
+                lines.append(f'{name} = "{value}"')
+            elif math.isinf(value):
+                lines.append(f"{name} = inf")
+            else:
+                lines.append(f"{name} = {value!r}")
+        Path(path).write_text("\n".join(lines) + "\n")
+
+    @classmethod
+    def load_toml(cls, path: str | Path, base: Params | None = None) -> Params:
+        """Read a (possibly partial) parameter set; missing fields keep `base`'s (default: paper) values."""
+        path = Path(path)
+        try:
+            values = tomllib.loads(path.read_text())
+        except FileNotFoundError:
+            raise UserError(f"parameter file {path}: not found") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise UserError(f"parameter file {path} does not parse as TOML: {exc}") from None
+        return (base or cls()).replace(**values)
+
+    def describe(self) -> str:
+        """A table of every parameter with value and unit, and the derived quantities."""
+        rows = []
+        for name, (unit, _, text) in _SPEC.items():
+            rows.append(f"{name:<17} {getattr(self, name):>12.6g}  {unit:<16} {text}")
+        rows.append(f"{'gyroscopic':<17} {self.gyroscopic:>12}  {'--':<16} eq. (3) option: "
+                    + " | ".join(GYROSCOPIC_OPTIONS))
+        rows.append("derived:")
+        for name, unit, text in (
+            ("M", "kg", "m1 + 2 mk"),
+            ("Jy", "kg m^2", "Jky + n^2 Jry"),
+            ("m", "kg", "reduced mass, eq. (3)"),
+            ("J", "kg m^2", "reduced yaw inertia about A, eq. (3)"),
+            ("Ns", "N", "wheel load at rest, eq. (11)"),
+            ("N_caster_static", "N", "support load at rest"),
+            ("k_SI", "V/m", "gain per metre of Delta"),
+        ):
+            rows.append(f"{name:<17} {getattr(self, name):>12.6g}  {unit:<16} {text}")
+        return "\n".join(rows)
+
+
+def _check_names(values: dict) -> None:
+    valid = {fl.name for fl in fields(Params)}
+    unknown = sorted(set(values) - valid)
+    if unknown:
+        listing = ", ".join(f"{n} [{_SPEC[n][0]}]" if n in _SPEC else n for n in sorted(valid))
+        raise UserError(f"unknown parameter(s) {', '.join(unknown)}; valid names: {listing}")
+
+
+def parse_assignment(text: str) -> tuple[str, object]:
+    """Parse a command-line `NAME=VALUE` into (name, value) with a clear error."""
+    if "=" not in text:
+        raise UserError(f"--param {text!r}: expected NAME=VALUE")
+    name, raw = (s.strip() for s in text.split("=", 1))
+    _check_names({name: None})
+    if name == "gyroscopic":
+        return name, raw
+    try:
+        return name, float(raw)
+    except ValueError:
+        raise UserError(f"--param {name}={raw!r}: not a number (unit {_SPEC[name][0]})") from None

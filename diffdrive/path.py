@@ -1,0 +1,257 @@
+"""Reference paths: tangent-continuous chains of straight and circular segments, or a sampled curve.
+
+The paper does not give its S-shaped path; `s_curve()` is ours and is documented in
+``docs/path_sensor_controller.md``. All geometry is vectorised over many query lines at once,
+because the line sensor (``diffdrive.sensor``) intersects its bar with the path for a whole batch
+of robots in one call.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path as FsPath
+
+import numpy as np
+
+from diffdrive.errors import UserError
+
+_EPS = 1e-12
+
+
+def _cross(ax, ay, bx, by):
+    return ax * by - ay * bx
+
+
+@dataclass(frozen=True)
+class Path:
+    """A planar curve made of straight pieces (``P0 -> P1``) and circular arcs.
+
+    Arcs: centre ``C``, radius ``rad``, start angle ``th0`` (of the start point seen from C) and
+    signed sweep ``dth`` (> 0 counter-clockwise = a left turn). ``pieces`` keeps the builder's
+    description (for documentation and summary files).
+    """
+
+    P0: np.ndarray  # (nl, 2)
+    P1: np.ndarray  # (nl, 2)
+    C: np.ndarray  # (na, 2)
+    rad: np.ndarray  # (na,)
+    th0: np.ndarray  # (na,)
+    dth: np.ndarray  # (na,)
+    start: tuple[float, float, float]  # x, y, heading of the first point
+    pieces: tuple = field(default=())
+
+    # ---- builders ----------------------------------------------------------------------------
+    @classmethod
+    def from_pieces(cls, start: tuple[float, float, float], pieces) -> Path:
+        """Build from ``[("straight", length_m), ("arc", radius_m, sweep_rad), ...]``.
+
+        Each piece starts where the last ended, with the same heading, so the chain is
+        tangent-continuous by construction. A positive sweep turns left.
+        """
+        x, y, hd = (float(v) for v in start)
+        P0, P1, C, rad, th0, dth = [], [], [], [], [], []
+        for piece in pieces:
+            kind = piece[0]
+            if kind == "straight":
+                length = float(piece[1])
+                if not length > 0:
+                    raise UserError(f"path piece {piece}: length must be > 0 m")
+                x1, y1 = x + length * math.cos(hd), y + length * math.sin(hd)
+                P0.append((x, y))
+                P1.append((x1, y1))
+                x, y = x1, y1
+            elif kind == "arc":
+                radius, sweep = float(piece[1]), float(piece[2])
+                if not radius > 0 or sweep == 0 or abs(sweep) >= 2 * math.pi:
+                    raise UserError(f"path piece {piece}: need radius > 0 m and 0 < |sweep| < 2 pi rad")
+                sg = math.copysign(1.0, sweep)
+                cx, cy = x - sg * radius * math.sin(hd), y + sg * radius * math.cos(hd)
+                t0 = hd - sg * math.pi / 2
+                C.append((cx, cy))
+                rad.append(radius)
+                th0.append(t0)
+                dth.append(sweep)
+                x, y = cx + radius * math.cos(t0 + sweep), cy + radius * math.sin(t0 + sweep)
+                hd += sweep
+            else:
+                raise UserError(f"path piece {piece}: kind must be 'straight' or 'arc'")
+        return cls(
+            np.array(P0, float).reshape(-1, 2), np.array(P1, float).reshape(-1, 2),
+            np.array(C, float).reshape(-1, 2), np.array(rad, float), np.array(th0, float),
+            np.array(dth, float), (float(start[0]), float(start[1]), float(start[2])), tuple(pieces),
+        )
+
+    @classmethod
+    def from_points(cls, points, max_turn_rad: float = math.radians(10.0)) -> Path:
+        """A sampled curve as a polyline. Rejects a kink sharper than `max_turn_rad` between samples."""
+        pts = np.asarray(points, float)
+        if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2 or not np.all(np.isfinite(pts)):
+            raise UserError("sampled path: need at least two finite (x_m, y_m) points")
+        seg = np.diff(pts, axis=0)
+        lengths = np.hypot(seg[:, 0], seg[:, 1])
+        if np.any(lengths <= 0):
+            raise UserError(f"sampled path: repeated point at row {int(np.argmin(lengths)) + 1}")
+        hd = np.arctan2(seg[:, 1], seg[:, 0])
+        turn = np.abs(np.angle(np.exp(1j * np.diff(hd))))
+        if len(turn) and turn.max() > max_turn_rad:
+            i = int(np.argmax(turn)) + 1
+            raise UserError(
+                f"sampled path: turns {math.degrees(turn.max()):.1f} deg at point {i} "
+                f"(max {math.degrees(max_turn_rad):.1f} deg); sample it more finely"
+            )
+        empty2, empty = np.zeros((0, 2)), np.zeros(0)
+        return cls(pts[:-1], pts[1:], empty2, empty, empty, empty,
+                   (float(pts[0, 0]), float(pts[0, 1]), float(hd[0])), (("points", len(pts)),))
+
+    @classmethod
+    def from_csv(cls, file: str | FsPath) -> Path:
+        """Read a sampled curve from a CSV with columns ``x_m, y_m`` (a header row is required)."""
+        import pandas as pd
+
+        try:
+            table = pd.read_csv(file)
+        except (OSError, ValueError) as exc:
+            raise UserError(f"path file {file}: cannot read CSV ({exc})") from None
+        missing = {"x_m", "y_m"} - set(table.columns)
+        if missing:
+            raise UserError(f"path file {file}: missing column(s) {', '.join(sorted(missing))}")
+        return cls.from_points(table[["x_m", "y_m"]].to_numpy(float))
+
+    def mirrored(self) -> Path:
+        """The mirror image about the start line (y -> 2 y_start - y, heading -> -heading)."""
+        y0 = self.start[1]
+
+        def my(p):
+            q = p.copy()
+            q[:, 1] = 2 * y0 - q[:, 1]
+            return q
+
+        return Path(my(self.P0), my(self.P1), my(self.C), self.rad.copy(), -self.th0, -self.dth,
+                    (self.start[0], y0, -self.start[2]),
+                    tuple((p[0], p[1], -p[2]) if p[0] == "arc" else p for p in self.pieces))
+
+    # ---- geometry ----------------------------------------------------------------------------
+    def bar_offsets(self, origin, direction) -> np.ndarray:
+        """Signed distance along `direction` from `origin` to the nearest crossing of the path.
+
+        `origin`, `direction`: arrays (..., 2); `direction` of unit length. Returns (...) with NaN
+        where the infinite line through `origin` does not cross the path at all.
+        """
+        o = np.asarray(origin, float)[..., None, :]
+        d = np.asarray(direction, float)[..., None, :]
+        best = np.full(np.broadcast_shapes(o.shape, d.shape)[:-2], np.inf)
+        best_s = np.full_like(best, np.nan)
+
+        def keep(s, ok):
+            nonlocal best, best_s
+            s = np.where(ok, s, np.nan)
+            a = np.where(np.isnan(s), np.inf, np.abs(s))
+            j = np.argmin(a, axis=-1)
+            sj = np.take_along_axis(s, j[..., None], -1)[..., 0]
+            aj = np.take_along_axis(a, j[..., None], -1)[..., 0]
+            better = aj < best
+            best = np.where(better, aj, best)
+            best_s = np.where(better, sj, best_s)
+
+        if len(self.P0):
+            e = self.P1 - self.P0
+            w = self.P0 - o
+            den = _cross(d[..., 0], d[..., 1], e[:, 0], e[:, 1])
+            ok = np.abs(den) > _EPS
+            den_safe = np.where(ok, den, 1.0)
+            s = _cross(w[..., 0], w[..., 1], e[:, 0], e[:, 1]) / den_safe
+            t = _cross(w[..., 0], w[..., 1], d[..., 0], d[..., 1]) / den_safe
+            keep(s, ok & (t >= -1e-9) & (t <= 1 + 1e-9))
+        if len(self.C):
+            q = o - self.C
+            b = np.sum(d * q, axis=-1)
+            disc = b**2 - (np.sum(q * q, axis=-1) - self.rad**2)
+            root = np.sqrt(np.maximum(disc, 0.0))
+            for s in (-b - root, -b + root):
+                px, py = q[..., 0] + s * d[..., 0], q[..., 1] + s * d[..., 1]
+                u = np.mod((np.arctan2(py, px) - self.th0) * np.sign(self.dth), 2 * np.pi)
+                within = (u <= np.abs(self.dth) + 1e-9) | (u >= 2 * np.pi - 1e-9)
+                keep(s, (disc >= 0) & within)
+        return best_s
+
+    def distance(self, points) -> np.ndarray:
+        """Unsigned distance of points (..., 2) to the path."""
+        p = np.asarray(points, float)[..., None, :]
+        best = np.full(p.shape[:-2], np.inf)
+        if len(self.P0):
+            e = self.P1 - self.P0
+            t = np.clip(np.sum((p - self.P0) * e, -1) / np.sum(e * e, -1), 0.0, 1.0)
+            foot = self.P0 + t[..., None] * e
+            best = np.minimum(best, np.min(np.linalg.norm(p - foot, axis=-1), axis=-1))
+        if len(self.C):
+            q = p - self.C
+            ang = np.arctan2(q[..., 1], q[..., 0])
+            u = np.mod((ang - self.th0) * np.sign(self.dth), 2 * np.pi)
+            within = u <= np.abs(self.dth)
+            radial = np.abs(np.linalg.norm(q, axis=-1) - self.rad)
+            ends = []
+            for th in (self.th0, self.th0 + self.dth):
+                end = self.C + self.rad[:, None] * np.stack([np.cos(th), np.sin(th)], -1)
+                ends.append(np.linalg.norm(p - end, axis=-1))
+            dist = np.where(within, radial, np.minimum(*ends))
+            best = np.minimum(best, np.min(dist, axis=-1))
+        return best
+
+    def sample(self, ds: float = 0.02) -> np.ndarray:
+        """Points along the path, in order, about `ds` apart (for plots and 3D scenes), shape (n, 2)."""
+        out = []
+        li = ai = 0
+        kinds = [p[0] for p in self.pieces] if self.pieces and self.pieces[0][0] != "points" else None
+        if kinds is None:
+            return np.vstack([self.P0, self.P1[-1:]])
+        for kind in kinds:
+            if kind == "straight":
+                a, b = self.P0[li], self.P1[li]
+                m = max(2, int(np.ceil(np.linalg.norm(b - a) / ds)) + 1)
+                out.append(a + np.linspace(0, 1, m)[:, None] * (b - a))
+                li += 1
+            else:
+                m = max(2, int(np.ceil(self.rad[ai] * abs(self.dth[ai]) / ds)) + 1)
+                th = self.th0[ai] + np.linspace(0, 1, m) * self.dth[ai]
+                out.append(self.C[ai] + self.rad[ai] * np.stack([np.cos(th), np.sin(th)], -1))
+                ai += 1
+        return np.vstack(out)
+
+    def describe(self) -> list[dict]:
+        """The pieces as JSON-ready dicts with SI units."""
+        rows = []
+        for p in self.pieces:
+            if p[0] == "straight":
+                rows.append({"kind": "straight", "length_m": p[1]})
+            elif p[0] == "arc":
+                rows.append({"kind": "arc", "radius_m": p[1], "sweep_rad": p[2]})
+            else:
+                rows.append({"kind": "points", "count": p[1]})
+        return rows
+
+
+# The default S-curve (ours; the paper gives no geometry): it starts at the paper's initial state
+# of A, x = 0.3 m, y = 1 m, heading 0, runs straight for S_LEAD, turns left and then right on two
+# arcs of radius S_RADIUS and sweep S_SWEEP, and ends on a straight past S_END_X, far enough
+# beyond the paper's stop x = 14.05 m that the sensor bar (2 m ahead of A) still sees the line.
+S_START = (0.3, 1.0, 0.0)
+S_LEAD = 3.0  # m
+S_RADIUS = 6.0  # m
+S_SWEEP = math.radians(35.0)  # rad
+S_END_X = 19.0  # m
+
+
+def s_curve() -> Path:
+    """The default S-shaped reference path (see the constants above and the docs)."""
+    x_after_arcs = S_START[0] + S_LEAD + 2 * S_RADIUS * math.sin(S_SWEEP)
+    return Path.from_pieces(
+        S_START,
+        [("straight", S_LEAD), ("arc", S_RADIUS, S_SWEEP), ("arc", S_RADIUS, -S_SWEEP),
+         ("straight", S_END_X - x_after_arcs)],
+    )
+
+
+def straight_line(length: float = 200.0) -> Path:
+    """A straight line from the paper's start along +x (for the `straight` scenario)."""
+    return Path.from_pieces(S_START, [("straight", length)])

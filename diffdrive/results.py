@@ -1,0 +1,153 @@
+"""Run results shared by both models, and writing them to disk without half-written files.
+
+A run folder holds (schema in ``docs/schema.md``):
+
+* ``timeseries.parquet``: one row per logged instant, SI units in the column names;
+* ``summary.json``: ``scenario, model, params, final, events, versions`` and model-specific keys.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from diffdrive.errors import UserError
+from diffdrive.params import Params
+
+# the columns every run of either model writes (wheel 1: r phi1dot = V + l Omega, the right wheel)
+SHARED_COLUMNS = (
+    "t_s", "x_m", "y_m", "psi_rad", "V_m_s", "Omega_rad_s", "phi1dot_rad_s", "phi2dot_rad_s",
+    "i1_A", "i2_A", "U1_V", "U2_V", "N1_N", "N2_N", "Delta_m", "curvature_1_m", "slip_margin_eq8",
+    "sensor_x_m", "sensor_y_m",
+)
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happened at one instant: a mode switch, an onset, the end of a run."""
+
+    t_s: float
+    kind: str
+    detail: str = ""
+
+
+@dataclass
+class RunResult:
+    """Times, states, inputs and derived signals of one run, plus its events.
+
+    ``columns`` maps a column name (SI unit in the name) to an array over ``columns['t_s']``.
+    ``extra`` holds model-specific summary entries (e.g. solver settings).
+    """
+
+    scenario: str
+    model: str
+    params: Params
+    columns: dict[str, np.ndarray]
+    events: list[Event] = field(default_factory=list)
+    extra: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n = {len(v) for v in self.columns.values()}
+        if len(n) > 1:
+            raise ValueError(f"columns of unequal length: {n}")
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.columns["t_s"]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The time series as a DataFrame, one row per logged instant; columns as ``SHARED_COLUMNS``
+        (first, in that order) and then any model-specific ones. Units are in the names:
+        ``_m`` metres, ``_rad`` radians, ``_m_s`` m/s, ``_rad_s`` rad/s, ``_A`` amperes, ``_V``
+        volts, ``_N`` newtons, ``_1_m`` 1/m; ``slip_margin_eq8`` is dimensionless (eq. 8's left side
+        over its right side: >= 1 means lateral slip is predicted)."""
+        names = [c for c in SHARED_COLUMNS if c in self.columns]
+        names += [c for c in self.columns if c not in names]
+        return pd.DataFrame({c: np.asarray(self.columns[c]) for c in names})
+
+    def events_of(self, kind: str) -> list[Event]:
+        return [e for e in self.events if e.kind == kind]
+
+    def final(self) -> dict:
+        """The last row, by column name."""
+        return {c: _json_number(v[-1]) for c, v in self.columns.items()}
+
+    def summary(self) -> dict:
+        return {
+            "scenario": self.scenario,
+            "model": self.model,
+            "params": {k: _json_number(v) for k, v in self.params.to_dict().items()},
+            "final": self.final(),
+            "events": [asdict(e) for e in self.events],
+            "versions": versions(),
+            **self.extra,
+        }
+
+    def write(self, out_dir: str | Path) -> Path:
+        """Write ``timeseries.parquet`` and ``summary.json`` into `out_dir`, all or nothing."""
+        with atomic_dir(out_dir) as tmp:
+            self.to_pandas().to_parquet(tmp / "timeseries.parquet", index=False)
+            (tmp / "summary.json").write_text(json.dumps(self.summary(), indent=2, allow_nan=False))
+        return Path(out_dir)
+
+
+def _json_number(v):
+    if isinstance(v, str):
+        return v
+    v = float(v)
+    if math.isnan(v):
+        return None
+    if math.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    return v
+
+
+def versions() -> dict:
+    """Versions of the interpreter and the packages a result depends on."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version()}
+    for pkg in ("diffdrive-validation", "numpy", "scipy", "pandas", "mujoco", "rerun-sdk"):
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:
+            out[pkg] = None
+    return out
+
+
+@contextmanager
+def atomic_dir(out_dir: str | Path) -> Iterator[Path]:
+    """Yield a scratch folder; on success its files replace those of `out_dir`, on failure nothing
+    of it is left and `out_dir` is as it was."""
+    out_dir = Path(out_dir)
+    try:
+        out_dir.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"cannot create output folder {out_dir}: {exc.strerror}") from None
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UserError(f"output {out_dir} exists and is not a folder")
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.parent))
+    try:
+        yield tmp
+        out_dir.mkdir(exist_ok=True)
+        for item in tmp.iterdir():
+            target = out_dir / item.name
+            if target.is_dir() and not target.is_symlink():
+                shutil.rmtree(target)
+            os.replace(item, target)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)

@@ -1,0 +1,51 @@
+"""The optical line-sensor bar ("optron ruler", item 8 of the paper's Fig. 1).
+
+The bar is perpendicular to the body axis x1, its midpoint C5 at ``sensor_distance`` ahead of A.
+Delta is the signed position of the line along the bar, positive when the line is to the robot's
+left (+y1), which eq. (9) turns into U1 > U2, a left turn. Beyond ``sensor_halfwidth`` the line is
+off the bar: the reading saturates at +-halfwidth (the sign of the nearest crossing) and the run
+records a ``line_lost`` event.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from diffdrive.params import Params
+from diffdrive.path import Path
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One sensor reading (arrays broadcast over a batch)."""
+
+    Delta: np.ndarray  # m, saturated at +-halfwidth
+    Delta_raw: np.ndarray  # m, nearest crossing along the bar line (NaN: none at all)
+    sensor_x: np.ndarray  # m, C5
+    sensor_y: np.ndarray  # m
+
+    @property
+    def lost(self) -> np.ndarray:
+        return ~(np.abs(self.Delta_raw) <= np.abs(self.Delta) + 1e-12)
+
+
+def sensor_point(p: Params, x, y, psi):
+    """C5, the bar's midpoint, for the robot pose (x, y, psi) of A."""
+    return x + p.sensor_distance * np.cos(psi), y + p.sensor_distance * np.sin(psi)
+
+
+def read(p: Params, path: Path, x, y, psi, last_sign=1.0) -> Reading:
+    """Delta for robots at poses (x, y, psi) (scalars or arrays).
+
+    `last_sign` gives the side to saturate to when the bar's line misses the path entirely.
+    """
+    x, y, psi = np.broadcast_arrays(*(np.asarray(v, float) for v in (x, y, psi)))
+    sx, sy = sensor_point(p, x, y, psi)
+    bar = np.stack([-np.sin(psi), np.cos(psi)], -1)  # y1, the bar's direction
+    raw = path.bar_offsets(np.stack([sx, sy], -1), bar)
+    w = p.sensor_halfwidth
+    fallback = w * np.sign(np.where(np.asarray(last_sign) == 0, 1.0, last_sign))
+    Delta = np.where(np.isnan(raw), fallback, np.clip(raw, -w, w))
+    return Reading(Delta, raw, sx, sy)
