@@ -45,8 +45,15 @@ def _equal_voltages(p: Params, t: float) -> tuple[float, float]:
     return p.U0, p.U0
 
 
+def _zero_voltages(p: Params, t: float) -> tuple[float, float]:
+    return 0.0, 0.0
+
+
 def _registry() -> dict[str, Scenario]:
     return {
+        "static": Scenario(
+            "static", straight_line(), 2.0, open_loop=_zero_voltages,
+            description="the robot at rest, no voltage: statics (each wheel carries Ns)"),
         "straight": Scenario(
             "straight", straight_line(), 5.0, open_loop=_equal_voltages,
             description="U1 = U2 = U0 from rest: straight acceleration (closed-form solution)"),
