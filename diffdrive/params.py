@@ -156,7 +156,7 @@ class Params:
     @property
     def Ns(self) -> float:
         """Each wheel's normal force at rest, Ns = (m1 + 2 mk) g a1 / (2 (a + a1)), N (eq. 11)."""
-        return self.M * self.g * self.a1 / (2.0 * (self.a + self.a1))
+        return self.M * self.g * self.a1 / (2.0 * (self.a + self.a1))  # eq. (11)
 
     @property
     def N_caster_static(self) -> float:
