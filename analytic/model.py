@@ -31,7 +31,9 @@ def inputs(p: Params, scenario: Scenario, path_t, Y, last_sign=1.0):
     reading = sensor.read(p, scenario.path, Y[..., IX], Y[..., IY], Y[..., IPSI], last_sign)
     if scenario.closed_loop:
         U1, U2 = controller.voltages(p, reading.Delta)  # eq. (9)
-    else:
+    elif np.ndim(path_t) == 0:  # one instant (possibly for a batch of parameter sets)
+        U1, U2 = (np.broadcast_to(np.asarray(u, float), Y.shape[:-1]) for u in scenario.open_loop(p, float(path_t)))
+    else:  # many instants of one run
         t = np.broadcast_to(np.asarray(path_t, float), Y.shape[:-1])
         U = np.array([scenario.open_loop(p, float(ti)) for ti in t.ravel()], float).reshape(t.shape + (2,))
         U1, U2 = U[..., 0], U[..., 1]

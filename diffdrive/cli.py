@@ -1,0 +1,146 @@
+"""The `diffdrive` command line.
+
+    diffdrive params [--param NAME=VALUE ...] [--params FILE.toml] [--save FILE.toml]
+    diffdrive run SCENARIO --model {analytic,mujoco} [--param ...] [--params FILE] [--duration S] --out DIR
+    diffdrive study [--quick] [--out DIR] [--jobs N]
+    diffdrive mjcf --out robot.xml [--param ...] [--params FILE]
+
+Errors exit with status 2 and one readable line; set DIFFDRIVE_DEBUG=1 for a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from diffdrive.errors import UserError
+from diffdrive.params import Params, parse_assignment
+
+MODELS = ("analytic", "mujoco")
+
+
+def load_params(args) -> Params:
+    """Paper defaults, then --params FILE, then each --param NAME=VALUE in order."""
+    p = Params.load_toml(args.params) if getattr(args, "params", None) else Params()
+    changes = dict(parse_assignment(a) for a in (getattr(args, "param", None) or []))
+    return p.replace(**changes) if changes else p
+
+
+def run_model(p: Params, scenario_name: str, model: str, duration_s: float | None = None):
+    """Run one scenario with one model; returns a `diffdrive.results.RunResult`."""
+    from diffdrive import scenarios
+
+    scenario = scenarios.get(scenario_name)
+    if model == "analytic":
+        from analytic.reference import simulate
+
+        return simulate(p, scenario, duration_s)
+    if model == "mujoco":
+        try:
+            from mujoco_model.run import run_scenario
+        except ImportError as exc:
+            raise UserError(f"the MuJoCo model is not available: {exc}") from None
+        return run_scenario(p, scenario, duration_s)
+    raise UserError(f"unknown model {model!r}; known: {', '.join(MODELS)}")
+
+
+def _cmd_params(args) -> None:
+    p = load_params(args)
+    print(p.describe())
+    if args.save:
+        p.save_toml(args.save)
+        print(f"saved to {args.save}")
+
+
+def _cmd_run(args) -> None:
+    p = load_params(args)
+    if args.duration is not None and not args.duration > 0:
+        raise UserError(f"--duration {args.duration}: must be > 0 s")
+    t0 = time.perf_counter()
+    result = run_model(p, args.scenario, args.model, args.duration)
+    out = result.write(args.out)
+    final = result.final()
+    print(f"{args.scenario} / {args.model}: {len(result.t)} rows, t = {final['t_s']:.3f} s, "
+          f"x = {final['x_m']:.3f} m, V = {final['V_m_s']:.3f} m/s "
+          f"({time.perf_counter() - t0:.1f} s wall) -> {out}/timeseries.parquet, summary.json")
+
+
+def _cmd_study(args) -> None:
+    from compare.study import run_study
+
+    run_study(out_dir=Path(args.out), quick=args.quick, jobs=args.jobs, command=" ".join(sys.argv))
+
+
+def _cmd_mjcf(args) -> None:
+    p = load_params(args)
+    try:
+        from mujoco_model.build import export_xml
+    except ImportError as exc:
+        raise UserError(f"the MuJoCo model is not available: {exc}") from None
+    export_xml(p, args.out)
+    print(f"wrote {args.out}")
+
+
+def _parser() -> argparse.ArgumentParser:
+    from diffdrive.scenarios import SCENARIOS
+
+    ap = argparse.ArgumentParser(prog="diffdrive", description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    def param_args(sp):
+        sp.add_argument("--param", action="append", metavar="NAME=VALUE",
+                        help="override one parameter (SI units; see `diffdrive params`)")
+        sp.add_argument("--params", metavar="FILE.toml", help="parameter file (missing names: paper defaults)")
+
+    sp = sub.add_parser("params", help="print every parameter with value and unit")
+    param_args(sp)
+    sp.add_argument("--save", metavar="FILE.toml", help="also write the set as TOML")
+    sp.set_defaults(fn=_cmd_params)
+
+    sp = sub.add_parser("run", help="run one scenario with one model")
+    sp.add_argument("scenario", help="one of: " + ", ".join(SCENARIOS))
+    sp.add_argument("--model", choices=MODELS, default="analytic")
+    param_args(sp)
+    sp.add_argument("--duration", type=float, metavar="S", help="run length in s (default: the scenario's)")
+    sp.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    sp.set_defaults(fn=_cmd_run)
+
+    sp = sub.add_parser("study", help="run the validation study (both models, all scenarios)")
+    sp.add_argument("--quick", action="store_true", help="reduced sweeps (what CI runs)")
+    sp.add_argument("--out", default="runs/latest", metavar="DIR")
+    sp.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N")
+    sp.set_defaults(fn=_cmd_study)
+
+    sp = sub.add_parser("mjcf", help="export the MuJoCo model as MJCF XML")
+    param_args(sp)
+    sp.add_argument("--out", required=True, metavar="robot.xml")
+    sp.set_defaults(fn=_cmd_mjcf)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        args.fn(args)
+    except UserError as exc:
+        print(f"diffdrive: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # output piped into `head` and the like
+        return 0
+    except KeyboardInterrupt:
+        print("diffdrive: interrupted; nothing was written for the unfinished run", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a bug: say so in one line, keep the traceback for DIFFDRIVE_DEBUG
+        if os.environ.get("DIFFDRIVE_DEBUG"):
+            raise
+        print(f"diffdrive: internal error: {type(exc).__name__}: {exc} (set DIFFDRIVE_DEBUG=1 for a traceback)",
+              file=sys.stderr)
+        return 3
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
