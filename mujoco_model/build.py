@@ -1,0 +1,311 @@
+"""Build the MuJoCo contact model of the paper's robot from `Params`, with `mujoco.MjSpec`.
+
+Bodies (body frame: x1 forward, y1 left, z1 up; the chassis frame's origin is A, the axle
+midpoint, at height r above the floor):
+
+* ``chassis`` on a free joint: mass m1, centre of mass placed so that the whole robot's centre
+  of mass C1 is at (a, 0, h - r) in the chassis frame (height h above the floor), yaw inertia
+  chosen so that the whole robot's yaw inertia about C1 is J1 (see `mass_properties`);
+  carries the smooth caster sphere at C2 (a + a1 ahead of A) and the sites A, C1, C5.
+* ``wheel_right`` (wheel 1, y1 = -l) and ``wheel_left`` (wheel 2, y1 = +l) on hinges about y1:
+  mass mk, spin inertia Jky, the rotor's reflected inertia n^2 Jry as joint armature.
+* a rough floor plane, Coulomb friction f.
+
+Actuators: one DC motor per wheel (MuJoCo's ``dcmotor``: input = terminal voltage, gear n,
+resistance R, motor constant c, inductance L; its activation is the armature current).
+
+Nothing here uses the paper's equations of motion or normal-force formulas: only its parameter
+definitions (masses, inertias, lengths, motor constants).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path as FsPath
+
+import mujoco
+import numpy as np
+
+from diffdrive.errors import UserError
+from diffdrive.params import Params
+from diffdrive.path import Path
+from mujoco_model.settings import DEFAULT, MujocoSettings
+
+# wheel transverse inertia (about a diameter) as a fraction of Jky: a thin disc has 1/2, a disc of
+# finite width a little more; the paper gives none (it only enters roll/pitch, and J1 includes it)
+WHEEL_TRANSVERSE_FRACTION = 0.6
+# chassis roll and pitch inertia about its own centre of mass as a fraction of its own yaw
+# inertia: a flat plate has Ixx + Iyy = Izz; the paper gives none (only roll/pitch transients)
+CHASSIS_ROLLPITCH_FRACTION = 0.6
+
+WHEEL_NAMES = ("wheel_right", "wheel_left")  # wheel 1 (y1 = -l), wheel 2 (y1 = +l)
+SENSOR_NAMES = ("contact_wheel_right", "contact_wheel_left", "contact_caster")
+
+
+@dataclass(frozen=True)
+class MassProperties:
+    """Which body gets which mass and inertia (chassis frame, origin A, metres)."""
+
+    chassis_mass: float
+    chassis_com: tuple[float, float, float]
+    chassis_inertia: tuple[float, float, float]  # principal, about the chassis' own COM
+    wheel_mass: float
+    wheel_inertia: tuple[float, float, float]  # (transverse, spin Jky, transverse)
+    armature: float  # n^2 Jry on each wheel hinge
+    com: tuple[float, float, float]  # the whole robot's COM C1 = (a, 0, h - r)
+
+
+def mass_properties(p: Params) -> MassProperties:
+    """Masses and inertias such that the assembled robot has the paper's m1, mk, a, h, J1, Jky, Jry.
+
+    chassis COM: m1 x_p + mk (0, -l, 0) + mk (0, l, 0) = M (a, 0, h - r)  =>  x_p = M (a, 0, h-r) / m1.
+    yaw about C1: J1 = Izz_p + m1 |x_p - C1|^2_xy + 2 (Jkt + mk (a^2 + l^2))  =>  Izz_p.
+    """
+    M = p.M
+    com = (p.a, 0.0, p.h - p.r)
+    xp = tuple(M * c / p.m1 for c in com)
+    d2 = (xp[0] - p.a) ** 2  # chassis COM to C1, horizontal
+    Jkt = WHEEL_TRANSVERSE_FRACTION * p.Jky
+    Izz = p.J1 - p.m1 * d2 - 2.0 * (Jkt + p.mk * (p.a**2 + p.l**2))
+    if not Izz > 0:
+        raise UserError(
+            f"parameters J1 = {p.J1} kg m^2 is smaller than the wheels' share alone "
+            f"({p.J1 - Izz:.4g} kg m^2 = wheels at +-l = {p.l} m, a = {p.a} m): no chassis inertia fits")
+    Ixy = CHASSIS_ROLLPITCH_FRACTION * Izz
+    return MassProperties(p.m1, xp, (Ixy, Ixy, Izz), p.mk, (Jkt, p.Jky, Jkt), p.n**2 * p.Jry, com)
+
+
+def _add_defaults(spec: mujoco.MjSpec, p: Params, s: MujocoSettings) -> None:
+    main = spec.default
+    main.geom.solref = list(s.solref)
+    main.geom.solimp = list(s.solimp)
+    visual = spec.add_default("visual", main)
+    visual.geom.contype = 0
+    visual.geom.conaffinity = 0
+    visual.geom.group = 2
+    visual.geom.density = 0
+    collision = spec.add_default("collision", main)
+    collision.geom.group = 3
+    wheel = spec.add_default("wheel", collision)
+    wheel.geom.condim = 6 if s.rolling == "condim6" else 3
+    # friction: sliding f; torsional 0; rolling delta (used only with condim 6, a length in MuJoCo too)
+    wheel.geom.friction = [p.f, 0.0, p.delta if s.rolling == "condim6" else 0.0]
+    caster = spec.add_default("caster", collision)
+    # a contact takes the larger condim / friction of its two geoms unless one has higher priority:
+    # the caster's priority makes its condim = 1 (normal force only) win over the floor's condim 3
+    caster.geom.condim = 1
+    caster.geom.priority = 1
+    caster.geom.friction = [0.0, 0.0, 0.0]
+
+
+def build_spec(p: Params, path: Path | None = None, settings: MujocoSettings | None = None,
+               start: tuple[float, float, float] | None = None) -> mujoco.MjSpec:
+    """The robot on the floor as an `MjSpec` (not compiled). `path` is drawn on the floor (visual only).
+
+    `start`: pose (x, y, psi) of A; default the path's start or the paper's (0.3 m, 1 m, 0).
+    """
+    if not isinstance(p, Params):
+        raise UserError(f"build_spec needs a Params object, got {type(p).__name__}")
+    s = settings or DEFAULT
+    mp = mass_properties(p)
+    if start is None:
+        start = path.start if path is not None else (0.3, 1.0, 0.0)
+    x0, y0, psi0 = (float(v) for v in start)
+
+    spec = mujoco.MjSpec()
+    spec.modelname = "diffdrive_bartenev2011"
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    spec.compiler.autolimits = True
+    opt = spec.option
+    opt.timestep = s.timestep
+    opt.gravity = [0.0, 0.0, -p.g]
+    opt.integrator = {"implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+                      "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+                      "euler": mujoco.mjtIntegrator.mjINT_EULER}[s.integrator]
+    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC if s.cone == "elliptic" else mujoco.mjtCone.mjCONE_PYRAMIDAL
+    opt.impratio = s.impratio
+    opt.noslip_iterations = s.noslip_iterations
+    opt.iterations = s.iterations
+    opt.tolerance = s.tolerance
+    _add_defaults(spec, p, s)
+
+    wb = spec.worldbody
+    floor = wb.add_geom()
+    floor.name = "floor"
+    floor.type = mujoco.mjtGeom.mjGEOM_PLANE
+    floor.size = [0, 0, 0.05]  # infinite plane
+    floor.condim = 3
+    floor.friction = [p.f, 0.0, 0.0]
+    floor.rgba = [0.82, 0.82, 0.78, 1]
+    light = wb.add_light()
+    light.pos = [x0, y0, 4.0]
+    light.dir = [0, 0, -1]
+    if path is not None:
+        _draw_path(wb, path)
+
+    chassis = wb.add_body()
+    chassis.name = "chassis"
+    chassis.pos = [x0, y0, p.r]
+    chassis.quat = [np.cos(psi0 / 2), 0, 0, np.sin(psi0 / 2)]
+    chassis.add_freejoint().name = "root"
+    chassis.explicitinertial = True
+    chassis.mass = mp.chassis_mass
+    chassis.ipos = list(mp.chassis_com)
+    chassis.inertia = list(mp.chassis_inertia)
+    plate = chassis.add_geom(default=spec.find_default("visual"))
+    plate.name = "chassis_visual"
+    plate.type = mujoco.mjtGeom.mjGEOM_BOX
+    plate.size = [(p.a + p.a1) / 2 + 0.03, p.l - s.wheel_width, 0.01]
+    plate.pos = [(p.a + p.a1) / 2, 0, 0.0]
+    plate.rgba = [0.25, 0.35, 0.6, 1]
+    rc = s.caster_radius
+    caster = chassis.add_geom(default=spec.find_default("caster"))
+    caster.name = "caster"
+    caster.type = mujoco.mjtGeom.mjGEOM_SPHERE
+    caster.size = [rc, 0, 0]
+    caster.pos = [p.a + p.a1, 0, rc - p.r]
+    caster.rgba = [0.7, 0.7, 0.7, 1]
+    if rc - p.r < -p.r or rc > p.r + 1.0:
+        raise UserError(f"caster radius {rc} m does not fit under the chassis (r = {p.r} m)")
+    for name, pos in (("A", [0, 0, 0]), ("C1", list(mp.com)), ("C5", [p.sensor_distance, 0, -p.r])):
+        site = chassis.add_site()
+        site.name = name
+        site.pos = pos
+        site.size = [0.01, 0, 0]
+        site.group = 4
+
+    for name, side in zip(WHEEL_NAMES, (-1.0, 1.0), strict=True):
+        wheel = chassis.add_body()
+        wheel.name = name
+        wheel.pos = [0, side * p.l, 0]
+        wheel.explicitinertial = True
+        wheel.mass = mp.wheel_mass
+        wheel.ipos = [0, 0, 0]
+        wheel.inertia = list(mp.wheel_inertia)
+        j = wheel.add_joint()
+        j.name = name + "_joint"
+        j.type = mujoco.mjtJoint.mjJNT_HINGE
+        j.axis = [0, 1, 0]
+        j.armature = mp.armature
+        geom = wheel.add_geom(default=spec.find_default("wheel"))
+        _wheel_geom_fill(geom, name, p, s)
+        tyre = wheel.add_geom(default=spec.find_default("visual"))
+        tyre.name = name + "_visual"
+        tyre.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+        tyre.size = [p.r, s.wheel_width / 2, 0]
+        tyre.quat = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0]
+        tyre.rgba = [0.15, 0.15, 0.15, 1]
+        spoke = wheel.add_geom(default=spec.find_default("visual"))
+        spoke.name = name + "_spoke"
+        spoke.type = mujoco.mjtGeom.mjGEOM_BOX
+        spoke.size = [0.8 * p.r, s.wheel_width / 2 + 0.002, 0.006]
+        spoke.rgba = [0.9, 0.6, 0.1, 1]
+        site = wheel.add_site()
+        site.name = name + "_center"
+        site.group = 4
+        site.size = [0.005, 0, 0]
+
+        act = spec.add_actuator()
+        act.name = name + "_motor"
+        act.target = name + "_joint"
+        act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        act.gear = [p.n, 0, 0, 0, 0, 0]
+        # MuJoCo's native DC motor: control = terminal voltage U (V); activation = armature
+        # current i (A); joint torque = n c i; back-EMF = c n phidot (the circuit of eq. 3)
+        act.set_to_dcmotor(motorconst=[p.c, p.c], resistance=p.R, inductance=[p.L, 0.0])
+        if np.isfinite(p.U_max):
+            act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.ctrlrange = [-p.U_max, p.U_max]
+
+    for sname, geom2 in zip(SENSOR_NAMES, [n + "_collision" for n in WHEEL_NAMES] + ["caster"], strict=True):
+        sen = spec.add_sensor()
+        sen.name = sname
+        sen.type = mujoco.mjtSensor.mjSENS_CONTACT
+        sen.objtype = mujoco.mjtObj.mjOBJ_GEOM
+        sen.objname = "floor"
+        sen.reftype = mujoco.mjtObj.mjOBJ_GEOM
+        sen.refname = geom2
+        # data = found force torque pos (1 + 2 + 4 + 16), reduce = netforce (3), num = 1:
+        # force on the wheel from the floor, global frame, at the force-weighted centroid
+        sen.intprm = [23, 3, 1]
+    for sname, stype, otype, oname in (
+        ("C1_linvel", mujoco.mjtSensor.mjSENS_FRAMELINVEL, mujoco.mjtObj.mjOBJ_SITE, "C1"),
+        ("C1_linacc", mujoco.mjtSensor.mjSENS_FRAMELINACC, mujoco.mjtObj.mjOBJ_SITE, "C1"),
+        ("wheel_right_linvel", mujoco.mjtSensor.mjSENS_FRAMELINVEL, mujoco.mjtObj.mjOBJ_SITE,
+         "wheel_right_center"),
+        ("wheel_left_linvel", mujoco.mjtSensor.mjSENS_FRAMELINVEL, mujoco.mjtObj.mjOBJ_SITE,
+         "wheel_left_center"),
+        ("wheel_right_angvel", mujoco.mjtSensor.mjSENS_FRAMEANGVEL, mujoco.mjtObj.mjOBJ_BODY, "wheel_right"),
+        ("wheel_left_angvel", mujoco.mjtSensor.mjSENS_FRAMEANGVEL, mujoco.mjtObj.mjOBJ_BODY, "wheel_left"),
+        ("wheel_right_center_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS, mujoco.mjtObj.mjOBJ_SITE,
+         "wheel_right_center"),
+        ("wheel_left_center_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS, mujoco.mjtObj.mjOBJ_SITE,
+         "wheel_left_center"),
+    ):
+        sen = spec.add_sensor()
+        sen.name = sname
+        sen.type = stype
+        sen.objtype = otype
+        sen.objname = oname
+    return spec
+
+
+def _wheel_geom_fill(g, name: str, p: Params, s: MujocoSettings) -> None:
+    g.name = name + "_collision"
+    w = s.wheel_width / 2
+    g.rgba = [0.3, 0.3, 0.3, 0.4]
+    if s.wheel_geom == "sphere":
+        g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+        g.size = [p.r, 0, 0]
+    elif s.wheel_geom == "ellipsoid":
+        g.type = mujoco.mjtGeom.mjGEOM_ELLIPSOID
+        g.size = [p.r, w, p.r]
+    else:
+        g.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+        g.size = [p.r, w, 0]
+        g.quat = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0]  # cylinder axis z -> y1
+
+
+def _draw_path(wb, path: Path, width: float = 0.02) -> None:
+    """The reference line as thin flat boxes on the floor (no collision)."""
+    pts = path.sample(0.1)
+    for i, (a, b) in enumerate(zip(pts[:-1], pts[1:], strict=True)):
+        seg = b - a
+        length = float(np.hypot(*seg))
+        if length < 1e-9:
+            continue
+        g = wb.add_geom()
+        g.name = f"line_{i}"
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        g.contype = 0
+        g.conaffinity = 0
+        g.group = 1
+        g.size = [length / 2, width / 2, 0.0005]
+        mid = (a + b) / 2
+        g.pos = [mid[0], mid[1], 0.0005]
+        ang = np.arctan2(seg[1], seg[0])
+        g.quat = [np.cos(ang / 2), 0, 0, np.sin(ang / 2)]
+        g.rgba = [0.05, 0.05, 0.05, 1]
+
+
+def build_model(p: Params, settings: MujocoSettings | None = None, path: Path | None = None,
+                start: tuple[float, float, float] | None = None) -> mujoco.MjModel:
+    """Compile the model; a compile failure is a `UserError` naming MuJoCo's message."""
+    spec = build_spec(p, path=path, settings=settings, start=start)
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        raise UserError(f"MuJoCo could not compile the robot model: {exc}") from None
+
+
+def export_xml(p: Params, out_path: str | FsPath, settings: MujocoSettings | None = None) -> FsPath:
+    """Write the model as MJCF (generated from the spec; never edited by hand)."""
+    spec = build_spec(p, settings=settings)
+    spec.compile()  # to_xml needs a compiled spec
+    out_path = FsPath(out_path)
+    try:
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        out_path.write_text(spec.to_xml())
+    except OSError as exc:
+        raise UserError(f"cannot write {out_path}: {exc.strerror}") from None
+    return out_path

@@ -1,0 +1,423 @@
+"""Run the MuJoCo contact model: scenarios, custom open-loop inputs, custom paths.
+
+The controller is the shared one (``diffdrive.sensor.read`` + ``diffdrive.controller.voltages``),
+sampled at ``p.control_rate`` Hz and held between samples (zero-order hold); between two control
+ticks MuJoCo advances ``nstep = 1 / (control_rate * timestep)`` steps in one ``mj_step`` call.
+
+Rolling resistance (``settings.rolling == "frictionloss"``, the default): at every control tick the
+wheel hinges' dry friction (``dof_frictionloss``) is set to ``delta * N_k`` from the normal force
+N_k measured by the wheel's contact sensor. MuJoCo's friction-loss constraint gives exactly the
+three cases of eq. (4): torque -delta N_k sign(phidot_k) while rolling, and a stuck wheel while the
+drive torque is below delta N_k. See ``docs/mujoco_model.md`` for why not condim 6.
+
+A run fails loudly (``UserError`` naming the time and MuJoCo's warning) on any MuJoCo warning, a
+NaN or an exploding state; it never returns a result that looks valid.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from diffdrive import controller, sensor
+from diffdrive.errors import UserError
+from diffdrive.params import Params
+from diffdrive.path import Path
+from diffdrive.results import SHARED_COLUMNS, Event, RunResult
+from diffdrive.scenarios import Scenario
+from mujoco_model.build import SENSOR_NAMES, WHEEL_NAMES, build_model
+from mujoco_model.settings import DEFAULT, MujocoSettings
+
+VoltageFn = Callable[[Params, float], tuple[float, float]]
+
+# extra columns (beyond SHARED_COLUMNS) and their units, also listed in docs/mujoco_model.md
+EXTRA_COLUMNS = (
+    "Ncaster_N", "Fx1_N", "Fy1_N", "Fx2_N", "Fy2_N", "util1", "util2",
+    "vslip_long1_m_s", "vslip_lat1_m_s", "vslip_long2_m_s", "vslip_lat2_m_s",
+    "roll_rad", "pitch_rad", "lifted1", "lifted2", "slip1", "slip2", "z_A_m", "ay_C1_m_s2",
+    "Mroll1_Nm", "Mroll2_Nm", "line_lost",
+)
+
+_WARNING_NAMES = {int(getattr(mujoco.mjtWarning, n)): n for n in dir(mujoco.mjtWarning)
+                  if n.startswith("mjWARN_")}
+
+
+@dataclass(frozen=True)
+class _Index:
+    wheel_dof: np.ndarray  # (2,) dof address of the two wheel hinges
+    wheel_qpos: np.ndarray  # (2,)
+    contact: tuple[slice, slice, slice]  # found(1) force(3) torque(3) pos(3) per contact sensor
+    c1_vel: slice
+    c1_acc: slice
+    wheel_vel: tuple[slice, slice]
+    wheel_angvel: tuple[slice, slice]
+    wheel_pos: tuple[slice, slice]
+
+
+def _sensor_slice(m: mujoco.MjModel, name: str) -> slice:
+    i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name)
+    adr, dim = int(m.sensor_adr[i]), int(m.sensor_dim[i])
+    return slice(adr, adr + dim)
+
+
+def _index(m: mujoco.MjModel) -> _Index:
+    jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n + "_joint") for n in WHEEL_NAMES]
+    return _Index(
+        np.array([m.jnt_dofadr[j] for j in jid]), np.array([m.jnt_qposadr[j] for j in jid]),
+        tuple(_sensor_slice(m, n) for n in SENSOR_NAMES),
+        _sensor_slice(m, "C1_linvel"), _sensor_slice(m, "C1_linacc"),
+        tuple(_sensor_slice(m, n + "_linvel") for n in WHEEL_NAMES),
+        tuple(_sensor_slice(m, n + "_angvel") for n in WHEEL_NAMES),
+        tuple(_sensor_slice(m, n + "_center_pos") for n in WHEEL_NAMES),
+    )
+
+
+def _quat_to_rpy(q: np.ndarray):
+    """Roll, pitch, yaw (ZYX Euler) of quaternions (..., 4) in MuJoCo's w, x, y, z order."""
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+class Simulation:
+    """One MuJoCo robot, stepped control tick by control tick (the building block of every run).
+
+    ``Simulation(p, path, settings, start)`` builds and settles the model (``settings.settle_s``
+    with zero voltage, then the horizontal pose is put back exactly at `start` with zero
+    velocity and current). ``tick(U1, U2)`` advances one control period.
+    """
+
+    def __init__(self, p: Params, path: Path | None = None, settings: MujocoSettings | None = None,
+                 start: tuple[float, float, float] | None = None, settle: bool = True):
+        self.p = p
+        self.s = settings or DEFAULT
+        self.path = path
+        self.start = tuple(float(v) for v in (start or (path.start if path is not None else (0.3, 1.0, 0.0))))
+        ratio = 1.0 / (p.control_rate * self.s.timestep)
+        self.nstep = int(round(ratio))
+        if self.nstep < 1 or abs(ratio - self.nstep) > 1e-6 * ratio:
+            raise UserError(f"control period 1/{p.control_rate:g} Hz is not a whole number of MuJoCo "
+                            f"steps of {self.s.timestep:g} s")
+        self.dt_tick = self.nstep * self.s.timestep
+        self.m = build_model(p, self.s, path=None, start=self.start)
+        self.d = mujoco.MjData(self.m)
+        self.ix = _index(self.m)
+        self.t0 = 0.0
+        self.steps = 0
+        if settle:
+            self.settle()
+
+    # ---- stepping --------------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        return self.d.time - self.t0
+
+    def normal_forces(self) -> np.ndarray:
+        """N1, N2 (N) from the last computed sensor values."""
+        sd = self.d.sensordata
+        return np.array([sd[self.ix.contact[0].start + 3], sd[self.ix.contact[1].start + 3]])
+
+    def tick(self, U1: float, U2: float) -> None:
+        """Hold (U1, U2) for one control period; update rolling friction from the measured N_k."""
+        d, m = self.d, self.m
+        d.ctrl[0] = U1
+        d.ctrl[1] = U2
+        if self.s.rolling == "frictionloss":
+            m.dof_frictionloss[self.ix.wheel_dof] = self.p.delta * np.maximum(self.normal_forces(), 0.0)
+        mujoco.mj_step(m, d, self.nstep)
+        self.steps += self.nstep
+        self.check()
+
+    def check(self) -> None:
+        """Raise UserError on any MuJoCo warning, NaN or exploding state."""
+        d = self.d
+        counts = d.warning.number
+        if counts.any():
+            which = [f"{_WARNING_NAMES.get(i, i)} x{int(c)}" for i, c in enumerate(counts) if c]
+            raise UserError(f"MuJoCo run failed at t = {self.t:.6f} s (step {self.steps}): MuJoCo warning "
+                            f"{', '.join(which)}; the result would not be valid")
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all() and np.isfinite(d.act).all()):
+            raise UserError(f"MuJoCo run failed at t = {self.t:.6f} s (step {self.steps}): NaN in the state")
+        if np.abs(d.qvel).max() > self.s.max_speed or not -1.0 < d.qpos[2] < 100.0:
+            raise UserError(f"MuJoCo run failed at t = {self.t:.6f} s (step {self.steps}): the state exploded "
+                            f"(max |qvel| = {np.abs(d.qvel).max():.3g}, height of A = {d.qpos[2]:.3g} m)")
+
+    def settle(self) -> None:
+        """Let the soft contacts find their equilibrium at zero voltage, then reset pose and time."""
+        n = int(round(self.s.settle_s / self.dt_tick))
+        for _ in range(n):
+            self.tick(0.0, 0.0)
+        self.place(self.start)
+
+    def place(self, start, V: float = 0.0, Omega: float = 0.0) -> None:
+        """Put A at (x, y, psi) keeping the settled height, roll and pitch; set a rolling motion
+        with speed V of A and yaw rate Omega (wheels rolling without slip); current zero."""
+        d, p = self.d, self.p
+        x0, y0, psi0 = start
+        roll, pitch, _ = _quat_to_rpy(d.qpos[3:7].copy())
+        q = np.zeros(4)
+        mujoco.mju_euler2Quat(q, np.array([roll, pitch, psi0]), "XYZ")  # extrinsic X, Y, then Z
+        d.qpos[0:2] = [x0, y0]
+        d.qpos[3:7] = q
+        d.qvel[:] = 0.0
+        d.qvel[0:2] = [V * math.cos(psi0), V * math.sin(psi0)]
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, q)
+        d.qvel[3:6] = R.reshape(3, 3).T @ np.array([0.0, 0.0, Omega])  # free joint: local frame
+        d.qvel[self.ix.wheel_dof] = [(V + p.l * Omega) / p.r, (V - p.l * Omega) / p.r]
+        d.act[:] = 0.0
+        d.qacc_warmstart[:] = 0.0
+        mujoco.mj_forward(self.m, d)
+        self.t0 = d.time
+
+    # ---- one record -----------------------------------------------------------------------
+    def record(self) -> np.ndarray:
+        """One raw log row: t, qpos, qvel, act, ctrl, sensordata (after mj_forward, consistent)."""
+        d = self.d
+        mujoco.mj_forward(self.m, d)
+        return np.concatenate(([self.t], d.qpos, d.qvel, d.act, d.ctrl, d.sensordata))
+
+
+def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s: float,
+        x_stop: float | None = None, start: tuple[float, float, float] | None = None,
+        settings: MujocoSettings | None = None, log_rate_hz: float = 500.0,
+        initial_velocity: tuple[float, float] = (0.0, 0.0), actuation: bool = True,
+        name: str = "custom", record: bool = True) -> RunResult:
+    """Run the MuJoCo model on `path` (the pure function API used by scenarios and sweeps).
+
+    voltages: ``(p, t) -> (U1, U2)`` open-loop inputs, or None for the closed loop of eq. (9)
+    (line sensor + controller, at ``p.control_rate``). x_stop: stop when A's x >= x_stop (an
+    error if `duration_s` runs out first). initial_velocity: (V, Omega) of a rolling start.
+    actuation=False disconnects the motors (open circuit: no current, no back-EMF braking).
+    record=False skips logging (only for measuring the cost of logging).
+    """
+    if not isinstance(p, Params):
+        raise UserError(f"run needs a Params object, got {type(p).__name__}")
+    if not duration_s > 0:
+        raise UserError(f"duration {duration_s} s: must be > 0")
+    s = settings or DEFAULT
+    if not 0 < log_rate_hz <= p.control_rate:
+        raise UserError(f"log rate {log_rate_hz} Hz: must be > 0 and at most the control rate {p.control_rate} Hz")
+    every = max(1, int(round(p.control_rate / log_rate_hz)))
+    wall0 = _time.perf_counter()
+    sim = Simulation(p, path, s, start)
+    if not actuation:
+        sim.m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+    if initial_velocity != (0.0, 0.0):
+        sim.place(sim.start, *initial_velocity)
+    wall_settled = _time.perf_counter()
+    n_ticks = int(math.ceil(duration_s / sim.dt_tick - 1e-9))
+    rows, readings = [], []
+    last_sign = 1.0
+    end_detail = f"t = {duration_s:g} s reached"
+    reached = x_stop is None
+    d = sim.d
+    for k in range(n_ticks + 1):
+        t = sim.t
+        if x_stop is not None and d.qpos[0] >= x_stop:
+            end_detail = f"x of A = {d.qpos[0]:.4f} m >= x_stop = {x_stop:g} m"
+            reached = True
+            if record:
+                rows.append(sim.record())
+                readings.append(_reading_row(p, path, d, last_sign) if voltages is None else None)
+            break
+        if voltages is None:
+            rd = _reading_row(p, path, d, last_sign)
+            Delta = rd[0]
+            if Delta != 0:
+                last_sign = math.copysign(1.0, Delta)
+            U1, U2 = controller.voltages(p, Delta)
+        else:
+            rd = None
+            U1, U2 = voltages(p, t)
+            if np.isfinite(p.U_max):
+                U1, U2 = float(np.clip(U1, -p.U_max, p.U_max)), float(np.clip(U2, -p.U_max, p.U_max))
+        d.ctrl[0], d.ctrl[1] = float(U1), float(U2)
+        if record and k % every == 0:
+            rows.append(sim.record())
+            readings.append(rd)
+        if k == n_ticks:
+            break
+        sim.tick(float(U1), float(U2))
+    if not reached:
+        raise UserError(f"MuJoCo run {name!r}: duration {duration_s:g} s ran out before x of A reached "
+                        f"x_stop = {x_stop:g} m (x = {d.qpos[0]:.4f} m)")
+    wall = _time.perf_counter() - wall_settled
+    extra = {
+        "mujoco_settings": s.to_dict(),
+        "mujoco": {
+            "timestep_s": s.timestep, "steps_per_control_tick": sim.nstep, "control_rate_hz": p.control_rate,
+            "log_rate_hz": p.control_rate / every, "steps": sim.steps, "wall_s": wall,
+            "build_and_settle_wall_s": wall_settled - wall0,
+            "steps_per_second": sim.steps / wall if wall > 0 else None,
+        },
+    }
+    if not record:
+        return RunResult(name, "mujoco", p, {"t_s": np.array([sim.t])}, [Event(sim.t, "end", end_detail)], extra)
+    raw = np.array(rows)
+    columns, events = _columns(p, sim, path, raw, readings, voltages is None)
+    events.append(Event(float(columns["t_s"][-1]), "end", end_detail))
+    events.sort(key=lambda e: e.t_s)
+    return RunResult(name, "mujoco", p, columns, events, extra)
+
+
+def _reading_row(p: Params, path: Path, d: mujoco.MjData, last_sign: float) -> tuple:
+    _, _, psi = _quat_to_rpy(d.qpos[3:7])
+    r = sensor.read(p, path, d.qpos[0], d.qpos[1], psi, last_sign)
+    return float(r.Delta), float(r.sensor_x), float(r.sensor_y), bool(r.lost)
+
+
+def run_scenario(p: Params, scenario: Scenario, duration_s: float | None = None,
+                 settings: MujocoSettings | None = None, log_rate_hz: float = 500.0) -> RunResult:
+    """Run one of ``diffdrive.scenarios.SCENARIOS`` (or any `Scenario`) on the MuJoCo model."""
+    if not isinstance(scenario, Scenario):
+        raise UserError(f"run_scenario needs a Scenario, got {type(scenario).__name__}")
+    return run(p, scenario.path, voltages=scenario.open_loop,
+               duration_s=scenario.duration_s if duration_s is None else duration_s,
+               x_stop=scenario.x_stop, start=scenario.start, settings=settings,
+               log_rate_hz=log_rate_hz, name=scenario.name)
+
+
+# ---- turning raw rows into columns and events ------------------------------------------------
+def _columns(p: Params, sim: Simulation, path: Path, raw: np.ndarray, readings, closed_loop: bool):
+    m, s, ix = sim.m, sim.s, sim.ix
+    nq, nv, na, nu = m.nq, m.nv, m.na, m.nu
+    t = raw[:, 0]
+    qpos = raw[:, 1:1 + nq]
+    qvel = raw[:, 1 + nq:1 + nq + nv]
+    act = raw[:, 1 + nq + nv:1 + nq + nv + na]
+    ctrl = raw[:, 1 + nq + nv + na:1 + nq + nv + na + nu]
+    sd = raw[:, 1 + nq + nv + na + nu:]
+    roll, pitch, yaw = _quat_to_rpy(qpos[:, 3:7])
+    psi = np.unwrap(yaw)
+    c, sn = np.cos(psi), np.sin(psi)
+    V = qvel[:, 0] * c + qvel[:, 1] * sn
+    # yaw rate: world z of the angular velocity (free joint: qvel[3:6] in the chassis frame)
+    R = np.empty((len(t), 9))
+    for i in range(len(t)):  # quaternion -> matrix, vectorised alternatives are less clear
+        mujoco.mju_quat2Mat(R[i], qpos[i, 3:7])
+    R = R.reshape(-1, 3, 3)
+    omega_w = np.einsum("nij,nj->ni", R, qvel[:, 3:6])
+    Omega = omega_w[:, 2]
+
+    def contact(k):
+        blk = sd[:, ix.contact[k]]
+        return blk[:, 0], blk[:, 1:4], blk[:, 4:7], blk[:, 7:10]
+
+    cols: dict[str, np.ndarray] = {"t_s": t, "x_m": qpos[:, 0], "y_m": qpos[:, 1], "psi_rad": psi,
+                                   "V_m_s": V, "Omega_rad_s": Omega,
+                                   "phi1dot_rad_s": qvel[:, ix.wheel_dof[0]],
+                                   "phi2dot_rad_s": qvel[:, ix.wheel_dof[1]],
+                                   "i1_A": act[:, 0], "i2_A": act[:, 1], "U1_V": ctrl[:, 0], "U2_V": ctrl[:, 1]}
+    N, Fx, Fy, vlong, vlat, util = [], [], [], [], [], []
+    for k in range(2):
+        found, F, _, pos = contact(k)
+        Nk = F[:, 2]
+        N.append(Nk)
+        fx, fy = F[:, 0] * c + F[:, 1] * sn, -F[:, 0] * sn + F[:, 1] * c
+        Fx.append(fx)
+        Fy.append(fy)
+        centre = sd[:, ix.wheel_pos[k]]
+        pc = np.where(found[:, None] > 0, pos, centre - np.array([0.0, 0.0, p.r]))
+        vpt = sd[:, ix.wheel_vel[k]] + np.cross(sd[:, ix.wheel_angvel[k]], pc - centre)
+        vlong.append(vpt[:, 0] * c + vpt[:, 1] * sn)
+        vlat.append(-vpt[:, 0] * sn + vpt[:, 1] * c)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            util.append(np.where(Nk > 0, np.hypot(fx, fy) / (p.f * Nk), np.nan))
+    cols["N1_N"], cols["N2_N"] = N
+    if closed_loop:
+        Delta = np.array([r[0] for r in readings])
+        sx = np.array([r[1] for r in readings])
+        sy = np.array([r[2] for r in readings])
+        lost = np.array([r[3] for r in readings])
+    else:
+        rd = sensor.read(p, path, qpos[:, 0], qpos[:, 1], psi)
+        Delta, sx, sy, lost = rd.Delta, rd.sensor_x, rd.sensor_y, rd.lost
+    cols["Delta_m"] = np.asarray(Delta, float)
+    v1 = sd[:, ix.c1_vel]
+    a1 = sd[:, ix.c1_acc]
+    speed = np.hypot(v1[:, 0], v1[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = (v1[:, 0] * a1[:, 1] - v1[:, 1] * a1[:, 0]) / speed**3
+    cols["curvature_1_m"] = np.where(speed > 1e-3, kappa, np.nan)  # undefined at rest
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cols["slip_margin_eq8"] = np.abs(Fy[0] + Fy[1]) / (p.f * (N[0] + N[1]))
+    cols["sensor_x_m"], cols["sensor_y_m"] = np.asarray(sx, float), np.asarray(sy, float)
+    assert all(c_ in cols for c_ in SHARED_COLUMNS)
+
+    cols["Ncaster_N"] = contact(2)[1][:, 2]
+    cols["Fx1_N"], cols["Fy1_N"], cols["Fx2_N"], cols["Fy2_N"] = Fx[0], Fy[0], Fx[1], Fy[1]
+    cols["util1"], cols["util2"] = util
+    cols["vslip_long1_m_s"], cols["vslip_lat1_m_s"] = vlong[0], vlat[0]
+    cols["vslip_long2_m_s"], cols["vslip_lat2_m_s"] = vlong[1], vlat[1]
+    cols["roll_rad"], cols["pitch_rad"] = roll, pitch
+    events: list[Event] = []
+    wheel_txt = ("wheel 1 (right)", "wheel 2 (left)")
+    for k in range(2):
+        lifted, ons, offs = _debounce(t, N[k] < s.lift_off_frac * p.Ns, N[k] > s.lift_on_frac * p.Ns,
+                                      s.lift_min_s)
+        cols[f"lifted{k + 1}"] = lifted.astype(float)
+        events += [Event(float(x), "liftoff", f"{wheel_txt[k]}: N < {s.lift_off_frac * p.Ns:.3g} N") for x in ons]
+        events += [Event(float(x), "touchdown", f"{wheel_txt[k]}: N > {s.lift_on_frac * p.Ns:.3g} N") for x in offs]
+        slip_any = np.zeros(len(t), bool)
+        for direction, v in (("longitudinal", vlong[k]), ("lateral", vlat[k])):
+            on = (np.abs(v) > s.slip_on_m_s) & ~lifted
+            off = (np.abs(v) < s.slip_off_m_s) | lifted
+            state, ons, _ = _debounce(t, on, off, s.slip_min_s)
+            slip_any |= state
+            events += [Event(float(x), "slip_onset",
+                             f"{direction}, {wheel_txt[k]}: |slip speed| > {s.slip_on_m_s:g} m/s") for x in ons]
+        cols[f"slip{k + 1}"] = slip_any.astype(float)
+    cols["z_A_m"] = qpos[:, 2]
+    # lateral (y1) acceleration of C1, horizontal body frame
+    cols["ay_C1_m_s2"] = -a1[:, 0] * sn + a1[:, 1] * c
+    # rolling-resistance torque on each wheel = friction-loss force of its hinge (N m)
+    cols["Mroll1_Nm"], cols["Mroll2_Nm"] = _rolling_torque(p, s, cols, N)
+    lost = np.asarray(lost, bool)
+    cols["line_lost"] = lost.astype(float)
+    for i in np.flatnonzero(lost & ~np.concatenate(([False], lost[:-1]))):
+        events.append(Event(float(t[i]), "line_lost", f"|Delta_raw| > sensor half-width {p.sensor_halfwidth:g} m"))
+    return cols, events
+
+
+def _rolling_torque(p: Params, s: MujocoSettings, cols, N):
+    """The rolling-resistance torque -delta N_k sign(phidot_k) as implemented, for the log (N m)."""
+    out = []
+    for k in range(2):
+        w = cols[f"phi{k + 1}dot_rad_s"]
+        if s.rolling == "none":
+            out.append(np.zeros_like(w))
+        else:
+            out.append(-p.delta * np.maximum(N[k], 0.0) * np.sign(w))
+    return out
+
+
+def _debounce(t: np.ndarray, on: np.ndarray, off: np.ndarray, min_s: float):
+    """A two-threshold state with minimum duration: it switches on when `on` has held for `min_s`
+    (the event time is when it started to hold) and off when `off` has held for `min_s`.
+    Returns (state, on_times, off_times)."""
+    state = np.zeros(len(t), bool)
+    ons, offs = [], []
+    cur = False
+    since = None
+    for i in range(len(t)):
+        want = off[i] if cur else on[i]
+        if want:
+            if since is None:
+                since = i
+            if t[i] - t[since] >= min_s - 1e-12:
+                cur = not cur
+                state[since:i + 1] = cur
+                (ons if cur else offs).append(t[since])
+                since = None
+        else:
+            since = None
+        state[i] = cur
+    return state, ons, offs

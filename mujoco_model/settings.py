@@ -1,0 +1,102 @@
+"""Solver and modelling settings of the MuJoCo reference model (one small frozen object).
+
+The defaults are the ones chosen by the convergence study (``python -m mujoco_model.convergence``,
+results in ``docs/mujoco_convergence.md``); the reasons are in ``docs/mujoco_model.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from diffdrive.errors import UserError
+
+WHEEL_GEOMS = ("sphere", "ellipsoid", "cylinder")
+ROLLING_MODES = ("frictionloss", "condim6", "none")
+# no "rk4": it integrates the dcmotor current non-exactly and diverges for timestep > L/R
+INTEGRATORS = ("implicitfast", "implicit", "euler")
+CONES = ("elliptic", "pyramidal")
+
+
+@dataclass(frozen=True)
+class MujocoSettings:
+    """Everything about the MuJoCo model that is not a physical parameter of the paper.
+
+    ======================  ==========================================================================
+    timestep (s)            MuJoCo step; the control period 1/control_rate must be a multiple of it
+    integrator              "implicitfast" (default), "implicit" or "euler" (not rk4: see INTEGRATORS)
+    cone                    friction cone, "elliptic" (default: isotropic Coulomb disc) or "pyramidal"
+    impratio                frictional-to-normal constraint impedance ratio (higher: less creep)
+    solref                  contact (timeconst s, dampratio) of wheel and caster contacts
+    solimp                  contact impedance (dmin, dmax, width m, midpoint, power)
+    noslip_iterations       post-solve no-slip iterations (0 = off)
+    iterations, tolerance   main solver (Newton) iterations and tolerance
+    wheel_geom              wheel collision shape: "sphere" (default), "ellipsoid", "cylinder"
+    wheel_width (m)         width of the ellipsoid/cylinder collision shape and of the visual tyre
+    caster_radius (m)       radius of the smooth sphere at C2
+    rolling                 rolling resistance: "frictionloss" (default; joint dry friction set to
+                            delta*N_k from the measured normal force at every control tick),
+                            "condim6" (MuJoCo's rolling friction in the contact cone), "none"
+    settle_s (s)            settling time before t = 0 (robot placed, soft contacts find equilibrium)
+    lift_off_frac           a wheel is lifted when N_k < lift_off_frac * Ns ...
+    lift_on_frac            ... and touches down again when N_k > lift_on_frac * Ns (hysteresis)
+    lift_min_s (s)          a lift-off/touchdown must persist this long to count (no one-step events)
+    slip_on_m_s (m/s)       slip when a contact point's slip speed exceeds this ...
+    slip_off_m_s (m/s)      ... and ends when it falls below this (hysteresis)
+    slip_min_s (s)          a slip state must persist this long to count
+    max_speed               exploding-state guard: |qvel| above this (SI) fails the run
+    ======================  ==========================================================================
+    """
+
+    timestep: float = 0.0005
+    integrator: str = "implicitfast"
+    cone: str = "elliptic"
+    impratio: float = 10.0
+    solref: tuple[float, float] = (0.004, 1.0)
+    solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
+    noslip_iterations: int = 0
+    iterations: int = 100
+    tolerance: float = 1e-10
+    wheel_geom: str = "sphere"
+    wheel_width: float = 0.03
+    caster_radius: float = 0.02
+    rolling: str = "frictionloss"
+    settle_s: float = 0.5
+    lift_off_frac: float = 0.01
+    lift_on_frac: float = 0.05
+    lift_min_s: float = 0.005
+    slip_on_m_s: float = 0.02
+    slip_off_m_s: float = 0.01
+    slip_min_s: float = 0.01
+    max_speed: float = 1e3
+
+    def __post_init__(self) -> None:
+        for name, options in (("wheel_geom", WHEEL_GEOMS), ("rolling", ROLLING_MODES),
+                              ("integrator", INTEGRATORS), ("cone", CONES)):
+            if getattr(self, name) not in options:
+                raise UserError(f"mujoco setting {name} = {getattr(self, name)!r}: one of {', '.join(options)}")
+        for name in ("timestep", "impratio", "tolerance", "wheel_width", "caster_radius", "max_speed",
+                     "slip_on_m_s", "slip_off_m_s"):
+            if not float(getattr(self, name)) > 0:
+                raise UserError(f"mujoco setting {name} = {getattr(self, name)}: must be > 0")
+        if self.solref[0] <= 0 or self.solref[1] <= 0:
+            raise UserError(f"mujoco setting solref = {self.solref}: both entries must be > 0")
+        if not 0 < self.lift_off_frac < self.lift_on_frac:
+            raise UserError("mujoco settings: need 0 < lift_off_frac < lift_on_frac")
+        if not self.slip_off_m_s <= self.slip_on_m_s:
+            raise UserError("mujoco settings: need slip_off_m_s <= slip_on_m_s")
+        object.__setattr__(self, "solref", tuple(float(v) for v in self.solref))
+        object.__setattr__(self, "solimp", tuple(float(v) for v in self.solimp))
+
+    def replace(self, **changes) -> MujocoSettings:
+        valid = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - valid)
+        if unknown:
+            raise UserError(f"unknown mujoco setting(s) {', '.join(unknown)}; valid: {', '.join(sorted(valid))}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(self).items()}
+
+
+DEFAULT = MujocoSettings()
