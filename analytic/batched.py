@@ -114,14 +114,14 @@ def simulate_batch(params: list[Params], scenario: Scenario, duration_s: float |
     for step in range(n_steps + 1):
         t = step * dt
         U1, U2, reading = model.inputs(p, scenario, t, Y, last_sign)
-        s1, s2 = _modes(p, Y)
+        s1, s2 = _modes(p, Y[:, IV], Y[:, IOM], Y[:, II1], Y[:, II2])
         if step % log_every == 0 or step == n_steps:
             logs.append(model.signals(p, scenario, t, Y, s1, s2, last_sign))
             _first_crossings(p, logs[-1], t, first)
         if step == n_steps or not active.any():
             break
         last_sign = np.where(reading.Delta != 0, np.sign(reading.Delta), last_sign)
-        Y_new = _step(p, Y, U1, U2, s1, s2, dt, decay, mean_factor)
+        Y_new = _step(p, Y, U1, U2, dt, decay, mean_factor)
         if scenario.x_stop is not None:
             crossed = active & (Y_new[:, IX] >= scenario.x_stop) & (Y[:, IX] < scenario.x_stop)
             frac = (scenario.x_stop - Y[:, IX]) / np.where(crossed, Y_new[:, IX] - Y[:, IX], 1.0)
@@ -135,15 +135,14 @@ def simulate_batch(params: list[Params], scenario: Scenario, duration_s: float |
     return BatchResult(scenario.name, list(params), columns, t_stop, first, dt)
 
 
-def _modes(p, Y):
+def _modes(p, V, Om, i1, i2):
     """Wheel modes per item: the sign of each wheel's speed, or 0 (at rest) / breakaway at rest."""
-    V, Om = Y[:, IV], Y[:, IOM]
     w = np.stack([V + p.l * Om, V - p.l * Om])
     s = np.where(np.abs(w) > dynamics.REST_SPEED, np.sign(w), 0.0)
     for _ in range(2):
         if not np.any(s == 0):
             break
-        inst = dynamics.solve(p, V, Om, Y[:, II1], Y[:, II2], s[0], s[1])
+        inst = dynamics.solve(p, V, Om, i1, i2, s[0], s[1])
         Mfr = np.stack([inst.Mfr1, inst.Mfr2])
         N = np.stack([inst.N1, inst.N2])
         release = (s == 0) & (np.abs(Mfr) > eq.stick_threshold(p, N))
@@ -151,7 +150,7 @@ def _modes(p, Y):
     return s[0], s[1]
 
 
-def _step(p, Y, U1, U2, s1, s2, dt, decay, mean_factor):
+def _step(p, Y, U1, U2, dt, decay, mean_factor):
     V, Om = Y[:, IV], Y[:, IOM]
     e1, e2 = eq.back_emf(p, V, Om)  # eq. (3), held over the step
     i_new, i_mean = [], []
@@ -159,6 +158,8 @@ def _step(p, Y, U1, U2, s1, s2, dt, decay, mean_factor):
         i_ss = (U - e) / p.R
         i_new.append(i_ss + (i - i_ss) * decay)
         i_mean.append(i_ss + (i - i_ss) * mean_factor)
+    # eq. (4) decided with the step's mean current, so a wheel breaks away in the step it should
+    s1, s2 = _modes(p, V, Om, i_mean[0], i_mean[1])
 
     def acc(V, Om):
         inst = dynamics.solve(p, V, Om, i_mean[0], i_mean[1], s1, s2)

@@ -227,10 +227,10 @@ class Params:
 
 
 def _check_names(values: dict) -> None:
-    valid = {fl.name for fl in fields(Params)}
-    unknown = sorted(set(values) - valid)
+    valid = [fl.name for fl in fields(Params)]
+    unknown = sorted(set(values) - set(valid))
     if unknown:
-        listing = ", ".join(f"{n} [{_SPEC[n][0]}]" if n in _SPEC else n for n in sorted(valid))
+        listing = ", ".join(f"{n} [{_SPEC[n][0]}]" if n in _SPEC else n for n in valid)
         raise UserError(f"unknown parameter(s) {', '.join(unknown)}; valid names: {listing}")
 
 

@@ -209,12 +209,12 @@ class Path:
             if kind == "straight":
                 a, b = self.P0[li], self.P1[li]
                 m = max(2, int(np.ceil(np.linalg.norm(b - a) / ds)) + 1)
-                out.append(a + np.linspace(0, 1, m)[:, None] * (b - a))
+                out.append((a + np.linspace(0, 1, m)[:, None] * (b - a))[1 if out else 0:])
                 li += 1
             else:
                 m = max(2, int(np.ceil(self.rad[ai] * abs(self.dth[ai]) / ds)) + 1)
                 th = self.th0[ai] + np.linspace(0, 1, m) * self.dth[ai]
-                out.append(self.C[ai] + self.rad[ai] * np.stack([np.cos(th), np.sin(th)], -1))
+                out.append((self.C[ai] + self.rad[ai] * np.stack([np.cos(th), np.sin(th)], -1))[1 if out else 0:])
                 ai += 1
         return np.vstack(out)
 
