@@ -63,3 +63,31 @@ def stability_table(p: Params, speeds) -> list[dict]:
         rows.append({"V_m_s": float(V), "max_real_1_s": float(ev.real.max()), "min_damping_ratio": zeta,
                      "d_crit_m": float(critical_sensor_distance(p, V))})
     return rows
+
+
+def _markdown(p: Params) -> str:
+    speeds = (0.5, 1.0, 2.0, 3.0, 4.0, 4.5)
+    lines = []
+    for gyro in ("as_printed", "consistent"):
+        q = p.replace(gyroscopic=gyro)
+        lines += [f"\n`gyroscopic = {gyro}`, d = {q.sensor_distance} m, k = {q.k_SI:g} V/m\n",
+                  "| V (m/s) | slowest mode Re (1/s) | least damping ratio | d_crit (m) |", "|---|---|---|---|"]
+        for row in stability_table(q, speeds):
+            lines.append(f"| {row['V_m_s']:.1f} | {row['max_real_1_s']:.3f} | {row['min_damping_ratio']:.3f} "
+                         f"| {row['d_crit_m']:.3f} |")
+    lines += ["\nSensor distance and unit of k against the worst case over V in [0.3, 4.5] m/s "
+              "(slowest mode's real part, 1/s; > 0 is unstable):\n",
+              "| d (m) | k unit | as_printed | consistent |", "|---|---|---|---|"]
+    for d in (0.3, 0.5, 1.0, 1.5, 2.0, 3.0):
+        for unit in (1.0, 0.01, 0.001):
+            worst = []
+            for gyro in ("as_printed", "consistent"):
+                q = p.replace(gyroscopic=gyro, sensor_distance=d, delta_unit=unit)
+                worst.append(max(r["max_real_1_s"] for r in stability_table(q, np.linspace(0.3, 4.5, 43))))
+            name = {1.0: "per m", 0.01: "per cm", 0.001: "per mm"}[unit]
+            lines.append(f"| {d:.1f} | {name} | {worst[0]:+.3f} | {worst[1]:+.3f} |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(_markdown(Params()))
