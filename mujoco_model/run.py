@@ -40,7 +40,7 @@ EXTRA_COLUMNS = (
     "Ncaster_N", "Fx1_N", "Fy1_N", "Fx2_N", "Fy2_N", "util1", "util2",
     "vslip_long1_m_s", "vslip_lat1_m_s", "vslip_long2_m_s", "vslip_lat2_m_s",
     "roll_rad", "pitch_rad", "lifted1", "lifted2", "slip1", "slip2", "z_A_m", "ay_C1_m_s2",
-    "Mroll1_Nm", "Mroll2_Nm", "line_lost",
+    "Mroll1_Nm", "Mroll2_Nm", "ncontact1", "ncontact2", "line_lost",
 )
 
 _WARNING_NAMES = {int(getattr(mujoco.mjtWarning, n)): n for n in dir(mujoco.mjtWarning)
@@ -111,6 +111,7 @@ class Simulation:
         self.ix = _index(self.m)
         self.t0 = 0.0
         self.steps = 0
+        self.settling = False
         if settle:
             self.settle()
 
@@ -131,29 +132,35 @@ class Simulation:
         d.ctrl[1] = U2
         if self.s.rolling == "frictionloss":
             m.dof_frictionloss[self.ix.wheel_dof] = self.p.delta * np.maximum(self.normal_forces(), 0.0)
+        t_start = self.t
         mujoco.mj_step(m, d, self.nstep)
         self.steps += self.nstep
-        self.check()
+        self.check(t_start)
 
-    def check(self) -> None:
-        """Raise UserError on any MuJoCo warning, NaN or exploding state."""
+    def check(self, t_start: float | None = None) -> None:
+        """Raise UserError on any MuJoCo warning, NaN or exploding state (MuJoCo resets the data
+        on a bad acceleration, so the time named is that of the control tick's start)."""
         d = self.d
+        t_start = self.t if t_start is None else t_start
+        where = (f"MuJoCo run failed at t = {t_start:.6f} s (in the control tick starting then, "
+                 f"by step {self.steps} of the run{', while settling' if self.settling else ''})")
         counts = d.warning.number
         if counts.any():
             which = [f"{_WARNING_NAMES.get(i, i)} x{int(c)}" for i, c in enumerate(counts) if c]
-            raise UserError(f"MuJoCo run failed at t = {self.t:.6f} s (step {self.steps}): MuJoCo warning "
-                            f"{', '.join(which)}; the result would not be valid")
+            raise UserError(f"{where}: MuJoCo warning {', '.join(which)}; the result would not be valid")
         if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all() and np.isfinite(d.act).all()):
-            raise UserError(f"MuJoCo run failed at t = {self.t:.6f} s (step {self.steps}): NaN in the state")
+            raise UserError(f"{where}: NaN in the state")
         if np.abs(d.qvel).max() > self.s.max_speed or not -1.0 < d.qpos[2] < 100.0:
-            raise UserError(f"MuJoCo run failed at t = {self.t:.6f} s (step {self.steps}): the state exploded "
-                            f"(max |qvel| = {np.abs(d.qvel).max():.3g}, height of A = {d.qpos[2]:.3g} m)")
+            raise UserError(f"{where}: the state exploded (max |qvel| = {np.abs(d.qvel).max():.3g} > "
+                            f"{self.s.max_speed:g}, or height of A = {d.qpos[2]:.3g} m)")
 
     def settle(self) -> None:
         """Let the soft contacts find their equilibrium at zero voltage, then reset pose and time."""
         n = int(round(self.s.settle_s / self.dt_tick))
+        self.settling = True
         for _ in range(n):
             self.tick(0.0, 0.0)
+        self.settling = False
         self.place(self.start)
 
     def place(self, start, V: float = 0.0, Omega: float = 0.0) -> None:
@@ -176,13 +183,32 @@ class Simulation:
         d.qacc_warmstart[:] = 0.0
         mujoco.mj_forward(self.m, d)
         self.t0 = d.time
+        self.steps = 0
 
     # ---- one record -----------------------------------------------------------------------
+    def rolling_torques(self) -> np.ndarray:
+        """The rolling-resistance torque on each wheel now (N m): the hinges' friction-loss
+        constraint forces (mode "frictionloss") or the contact torque about the axle ("condim6")."""
+        d = self.d
+        out = np.zeros(2)
+        if self.s.rolling == "frictionloss":
+            rows = np.flatnonzero(d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
+            for row in rows:
+                hit = np.flatnonzero(self.ix.wheel_dof == d.efc_id[row])
+                if hit.size:
+                    out[hit[0]] = d.efc_force[row]
+        elif self.s.rolling == "condim6":
+            R = d.xmat[mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_BODY, "chassis")].reshape(3, 3)
+            for k in range(2):
+                out[k] = d.sensordata[self.ix.contact[k]][4:7] @ R[:, 1]
+        return out
+
     def record(self) -> np.ndarray:
-        """One raw log row: t, qpos, qvel, act, ctrl, sensordata (after mj_forward, consistent)."""
+        """One raw log row: t, qpos, qvel, act, ctrl, sensordata, rolling torques (after mj_forward:
+        forces consistent with the state)."""
         d = self.d
         mujoco.mj_forward(self.m, d)
-        return np.concatenate(([self.t], d.qpos, d.qvel, d.act, d.ctrl, d.sensordata))
+        return np.concatenate(([self.t], d.qpos, d.qvel, d.act, d.ctrl, d.sensordata, self.rolling_torques()))
 
 
 def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s: float,
@@ -294,7 +320,8 @@ def _columns(p: Params, sim: Simulation, path: Path, raw: np.ndarray, readings, 
     qvel = raw[:, 1 + nq:1 + nq + nv]
     act = raw[:, 1 + nq + nv:1 + nq + nv + na]
     ctrl = raw[:, 1 + nq + nv + na:1 + nq + nv + na + nu]
-    sd = raw[:, 1 + nq + nv + na + nu:]
+    sd = raw[:, 1 + nq + nv + na + nu:-2]
+    mroll = raw[:, -2:]
     roll, pitch, yaw = _quat_to_rpy(qpos[:, 3:7])
     psi = np.unwrap(yaw)
     c, sn = np.cos(psi), np.sin(psi)
@@ -375,28 +402,17 @@ def _columns(p: Params, sim: Simulation, path: Path, raw: np.ndarray, readings, 
             events += [Event(float(x), "slip_onset",
                              f"{direction}, {wheel_txt[k]}: |slip speed| > {s.slip_on_m_s:g} m/s") for x in ons]
         cols[f"slip{k + 1}"] = slip_any.astype(float)
+    cols["ncontact1"], cols["ncontact2"] = contact(0)[0], contact(1)[0]  # MuJoCo contacts per wheel
     cols["z_A_m"] = qpos[:, 2]
     # lateral (y1) acceleration of C1, horizontal body frame
     cols["ay_C1_m_s2"] = -a1[:, 0] * sn + a1[:, 1] * c
-    # rolling-resistance torque on each wheel = friction-loss force of its hinge (N m)
-    cols["Mroll1_Nm"], cols["Mroll2_Nm"] = _rolling_torque(p, s, cols, N)
+    # rolling-resistance torque on each wheel as applied (N m)
+    cols["Mroll1_Nm"], cols["Mroll2_Nm"] = mroll[:, 0], mroll[:, 1]
     lost = np.asarray(lost, bool)
     cols["line_lost"] = lost.astype(float)
     for i in np.flatnonzero(lost & ~np.concatenate(([False], lost[:-1]))):
         events.append(Event(float(t[i]), "line_lost", f"|Delta_raw| > sensor half-width {p.sensor_halfwidth:g} m"))
     return cols, events
-
-
-def _rolling_torque(p: Params, s: MujocoSettings, cols, N):
-    """The rolling-resistance torque -delta N_k sign(phidot_k) as implemented, for the log (N m)."""
-    out = []
-    for k in range(2):
-        w = cols[f"phi{k + 1}dot_rad_s"]
-        if s.rolling == "none":
-            out.append(np.zeros_like(w))
-        else:
-            out.append(-p.delta * np.maximum(N[k], 0.0) * np.sign(w))
-    return out
 
 
 def _debounce(t: np.ndarray, on: np.ndarray, off: np.ndarray, min_s: float):

@@ -93,4 +93,5 @@ def test_free_running_speed_on_floor(p):
     mujoco.mj_forward(sim.m, sim.d)
     V = sim.d.qvel[0]
     assert V == pytest.approx(V_ss, rel=STEADY_RTOL)
-    np.testing.assert_allclose(sim.d.act, i_ss, rtol=STEADY_RTOL * V_ss * K / (p.r * p.R * i_ss))  # i = (U - K V / r) / R
+    # i = (U - K V / r) / R: the current's tolerance follows from the speed's
+    np.testing.assert_allclose(sim.d.act, i_ss, rtol=STEADY_RTOL * V_ss * K / (p.r * p.R * i_ss))

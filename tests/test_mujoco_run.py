@@ -1,0 +1,156 @@
+"""Runs of the MuJoCo model: closed-form straight line, coasting, scenarios, events, failures."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from diffdrive.errors import UserError
+from diffdrive.params import Params
+from diffdrive.path import straight_line
+from diffdrive.results import SHARED_COLUMNS
+from diffdrive.scenarios import SCENARIOS
+from mujoco_model.run import EXTRA_COLUMNS, _debounce, run, run_scenario
+from mujoco_model.settings import MujocoSettings
+
+# coasting: MuJoCo's friction-loss constraint saturates at exactly delta N_k once the wheel turns;
+# what is left is the one-tick lag of N_k (changes of ~1e-4 N over 1 ms) and contact creep
+COAST_RTOL = 1e-3
+# contact creep in straight rolling: a few micrometres per second (soft contacts never stick)
+CREEP_STRAIGHT_MAX = 1e-4  # m/s
+
+
+@pytest.fixture(scope="module")
+def p() -> Params:
+    return Params()
+
+
+@pytest.fixture(scope="module")
+def straight(p):
+    return run_scenario(p, SCENARIOS["straight"])
+
+
+def _closed_form(p: Params, U: float, t: np.ndarray) -> np.ndarray:
+    """Exact solution of m Vdot = 2 (n c / r) i - 2 delta Ns / r (V > 0),
+    L di/dt = U - R i - (n c / r) V, from rest: the affine system [V, i, 1] via expm."""
+    K = p.n * p.c / p.r
+    A = np.array([[0.0, 2 * K / p.m, -2 * p.delta * p.Ns / (p.r * p.m)],
+                  [-K / p.L, -p.R / p.L, U / p.L],
+                  [0.0, 0.0, 0.0]])
+    return np.array([scipy.linalg.expm(A * tk) @ [0.0, 0.0, 1.0] for tk in t])
+
+
+def test_straight_matches_closed_form(p, straight):
+    """The derivation of the tolerance: the closed form holds N1 + N2 = 2 Ns, MuJoCo's robot
+    shifts load between the caster and the wheels when it accelerates (traction at the floor,
+    inertia at height h). That changes the rolling resistance by delta |N1 + N2 - 2 Ns| / r, so the
+    speeds can differ by at most  dV(t) = (delta / (r m)) int_0^t |N1 + N2 - 2 Ns| dt  (plus creep),
+    and the currents by the back-EMF of that speed, (n c / r) dV / R, plus the first-step
+    difference of dcmotor's end-of-step current (i reaches U/R within 2 ms, L/R = 0.2 ms)."""
+    r = straight
+    t = r["t_s"]
+    X = _closed_form(p, p.U0, t)
+    dN = np.abs(r["N1_N"] + r["N2_N"] - 2 * p.Ns)
+    bound = p.delta / (p.r * p.m) * np.concatenate(([0.0], np.cumsum(0.5 * (dN[1:] + dN[:-1]) * np.diff(t))))
+    V_tol = 1.1 * bound + CREEP_STRAIGHT_MAX + 2e-4  # 2e-4 m/s: first-tick torque (see docstring)
+    assert np.all(np.abs(r["V_m_s"] - X[:, 0]) <= V_tol)
+    K = p.n * p.c / p.r
+    i_tol = K * V_tol / p.R + 1e-3
+    late = t > 0.002
+    assert np.all(np.abs(r["i1_A"][late] - X[late, 1]) <= i_tol[late])
+    np.testing.assert_allclose(r["i1_A"], r["i2_A"], atol=1e-9)
+    # the bound is tight enough to mean something: below 0.3 % of the final speed
+    assert V_tol[-1] < 3e-3 * X[-1, 0]
+    assert np.abs(r["psi_rad"]).max() < 1e-9 and np.abs(r["y_m"] - 1.0).max() < 1e-9
+
+
+def test_straight_result_shape(p, straight):
+    r = straight
+    assert r.model == "mujoco" and r.scenario == "straight"
+    for c in SHARED_COLUMNS + EXTRA_COLUMNS:
+        assert c in r.columns, c
+    for c in r.columns:
+        if c != "curvature_1_m":
+            assert np.isfinite(r[c]).all(), c
+    assert isinstance(r.extra["mujoco_settings"], dict)
+    assert r.extra["mujoco_settings"]["timestep"] == MujocoSettings().timestep
+    assert r.events[-1].kind == "end"
+    assert not r.events_of("liftoff") and not r.events_of("slip_onset")
+    # 500 Hz log
+    assert np.diff(r["t_s"]) == pytest.approx(0.002)
+    # kinematic consistency: r phi1dot = V + l Omega
+    np.testing.assert_allclose(p.r * r["phi1dot_rad_s"], r["V_m_s"] + p.l * r["Omega_rad_s"], atol=1e-4)
+    assert np.abs(r["vslip_long1_m_s"]).max() < CREEP_STRAIGHT_MAX
+
+
+def test_coasting_deceleration(p):
+    """Motors disconnected, rolling at 1 m/s: m Vdot = -(delta / r)(N1 + N2) (the definition of
+    rolling resistance delta N_k; m the reduced mass, wheels and rotors decelerate too)."""
+    r = run(p, straight_line(), voltages=lambda p, t: (0.0, 0.0), duration_s=1.0,
+            initial_velocity=(1.0, 0.0), actuation=False)
+    t, V = r["t_s"], r["V_m_s"]
+    sel = t > 0.1
+    decel = np.polyfit(t[sel], V[sel], 1)[0]
+    expected = -(p.delta / p.r) * np.mean(r["N1_N"][sel] + r["N2_N"][sel]) / p.m
+    assert decel == pytest.approx(expected, rel=COAST_RTOL)
+    np.testing.assert_allclose(r["Mroll1_Nm"][sel], -p.delta * r["N1_N"][sel], rtol=1e-3)
+    # no chatter of the normal forces
+    assert r["N1_N"][sel].std() < 1e-6 * p.Ns
+
+
+def test_static_scenario(p):
+    r = run_scenario(p, SCENARIOS["static"], duration_s=0.5)
+    np.testing.assert_allclose(r["N1_N"], p.Ns, rtol=1e-3)
+    np.testing.assert_allclose(r["Ncaster_N"], p.N_caster_static, rtol=1e-3)
+    assert np.abs(r["x_m"] - 0.3).max() < 1e-9
+
+
+def test_s_curve_to_x_stop(p, tmp_path):
+    sc = SCENARIOS["s-curve"]
+    r = run_scenario(p, sc)
+    end = r.events[-1]
+    assert end.kind == "end" and "x_stop" in end.detail
+    assert r["x_m"][-1] >= sc.x_stop and r["x_m"][-2] < sc.x_stop
+    assert not r.events_of("liftoff") and not r.events_of("line_lost")
+    assert np.abs(r["Delta_m"]).max() < p.sensor_halfwidth
+    assert r["lifted1"].max() == 0 and r["lifted2"].max() == 0
+    assert r["ncontact1"].min() == 1 and r["ncontact1"].max() == 1
+    out = r.write(tmp_path / "run")
+    assert (out / "timeseries.parquet").exists() and (out / "summary.json").exists()
+
+
+def test_x_stop_not_reached_is_an_error(p):
+    with pytest.raises(UserError, match="ran out"):
+        run_scenario(p, SCENARIOS["s-curve"], duration_s=0.5)
+
+
+def test_nan_voltage_fails_loudly(p):
+    with pytest.raises(UserError, match=r"t = .* s .*mjWARN_BADCTRL"):
+        run(p, straight_line(), voltages=lambda p, t: (math.nan if t > 0.01 else 0.0, 0.0), duration_s=0.1)
+
+
+def test_exploding_state_fails_loudly(p):
+    with pytest.raises(UserError, match="MuJoCo run failed at t ="):
+        run(p, straight_line(), voltages=lambda p, t: (1e9, -1e9), duration_s=0.5)
+
+
+def test_bad_settings_and_rates(p):
+    with pytest.raises(UserError, match="whole number"):
+        run(p, straight_line(), duration_s=0.1, settings=MujocoSettings(timestep=0.0003))
+    with pytest.raises(UserError, match="log rate"):
+        run(p, straight_line(), duration_s=0.1, log_rate_hz=5000.0)
+    with pytest.raises(UserError, match="wheel_geom"):
+        MujocoSettings(wheel_geom="torus")
+
+
+def test_debounce_needs_minimum_duration():
+    t = np.arange(0, 0.1, 0.002)
+    x = np.ones_like(t)
+    x[10] = 0.0  # a one-sample dip is not a lift-off
+    x[30:40] = 0.0  # a 20 ms dip is
+    state, ons, offs = _debounce(t, x < 0.01, x > 0.05, 0.005)
+    assert ons == [pytest.approx(t[30])] and offs == [pytest.approx(t[40])]
+    assert not state[10] and state[30:40].all() and not state[41:].any()
