@@ -109,6 +109,11 @@ class Simulation:
         self.m = build_model(p, self.s, path=None, start=self.start)
         self.d = mujoco.MjData(self.m)
         self.ix = _index(self.m)
+        self._warnings = self.d.warning.number  # a view on mjData.warning[:].number
+        self._chassis = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_BODY, "chassis")
+        self._fl_type = int(mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
+        self._wheel_dofs = tuple(int(v) for v in self.ix.wheel_dof)
+        self._nraw = 1 + self.m.nq + self.m.nv + self.m.na + self.m.nu + self.m.nsensordata + 2
         self.t0 = 0.0
         self.steps = 0
         self.settling = False
@@ -141,18 +146,22 @@ class Simulation:
         """Raise UserError on any MuJoCo warning, NaN or exploding state (MuJoCo resets the data
         on a bad acceleration, so the time named is that of the control tick's start)."""
         d = self.d
+        vmax = np.abs(d.qvel).max()
+        if self._warnings.any() or not vmax <= self.s.max_speed or not -1.0 < d.qpos[2] < 100.0:
+            self._fail(t_start, vmax)
+
+    def _fail(self, t_start, vmax) -> None:
+        d = self.d
         t_start = self.t if t_start is None else t_start
         where = (f"MuJoCo run failed at t = {t_start:.6f} s (in the control tick starting then, "
                  f"by step {self.steps} of the run{', while settling' if self.settling else ''})")
-        counts = d.warning.number
-        if counts.any():
-            which = [f"{_WARNING_NAMES.get(i, i)} x{int(c)}" for i, c in enumerate(counts) if c]
+        if self._warnings.any():
+            which = [f"{_WARNING_NAMES.get(i, i)} x{int(c)}" for i, c in enumerate(self._warnings) if c]
             raise UserError(f"{where}: MuJoCo warning {', '.join(which)}; the result would not be valid")
         if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all() and np.isfinite(d.act).all()):
             raise UserError(f"{where}: NaN in the state")
-        if np.abs(d.qvel).max() > self.s.max_speed or not -1.0 < d.qpos[2] < 100.0:
-            raise UserError(f"{where}: the state exploded (max |qvel| = {np.abs(d.qvel).max():.3g} > "
-                            f"{self.s.max_speed:g}, or height of A = {d.qpos[2]:.3g} m)")
+        raise UserError(f"{where}: the state exploded (max |qvel| = {vmax:.3g}, limit {self.s.max_speed:g}; "
+                        f"height of A = {d.qpos[2]:.3g} m)")
 
     def settle(self) -> None:
         """Let the soft contacts find their equilibrium at zero voltage, then reset pose and time."""
@@ -192,23 +201,41 @@ class Simulation:
         d = self.d
         out = np.zeros(2)
         if self.s.rolling == "frictionloss":
-            rows = np.flatnonzero(d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
-            for row in rows:
-                hit = np.flatnonzero(self.ix.wheel_dof == d.efc_id[row])
-                if hit.size:
-                    out[hit[0]] = d.efc_force[row]
+            # MuJoCo orders constraint rows equality, friction loss (by dof), limits, contacts; the
+            # only friction-loss rows are the two wheel hinges', so look at the first few rows
+            ty, ids, f = d.efc_type, d.efc_id, d.efc_force
+            dof0, dof1 = self._wheel_dofs
+            for row in range(min(d.nefc, 4)):
+                if ty[row] != self._fl_type:
+                    break
+                if ids[row] == dof0:
+                    out[0] = f[row]
+                elif ids[row] == dof1:
+                    out[1] = f[row]
         elif self.s.rolling == "condim6":
-            R = d.xmat[mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_BODY, "chassis")].reshape(3, 3)
+            axle = d.xmat[self._chassis].reshape(3, 3)[:, 1]
             for k in range(2):
-                out[k] = d.sensordata[self.ix.contact[k]][4:7] @ R[:, 1]
+                out[k] = d.sensordata[self.ix.contact[k]][4:7] @ axle
         return out
 
-    def record(self) -> np.ndarray:
+    def record(self, out: np.ndarray | None = None) -> np.ndarray:
         """One raw log row: t, qpos, qvel, act, ctrl, sensordata, rolling torques (after mj_forward:
-        forces consistent with the state)."""
-        d = self.d
-        mujoco.mj_forward(self.m, d)
-        return np.concatenate(([self.t], d.qpos, d.qvel, d.act, d.ctrl, d.sensordata, self.rolling_torques()))
+        forces consistent with the state), written into `out` if given."""
+        d, m = self.d, self.m
+        mujoco.mj_forward(m, d)
+        row = np.empty(self._nraw) if out is None else out
+        i = 1 + m.nq
+        row[0] = self.t
+        row[1:i] = d.qpos
+        row[i:i + m.nv] = d.qvel
+        i += m.nv
+        row[i:i + m.na] = d.act
+        i += m.na
+        row[i:i + m.nu] = d.ctrl
+        i += m.nu
+        row[i:i + m.nsensordata] = d.sensordata
+        row[-2:] = self.rolling_torques()
+        return row
 
 
 def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s: float,
@@ -240,7 +267,9 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
         sim.place(sim.start, *initial_velocity)
     wall_settled = _time.perf_counter()
     n_ticks = int(math.ceil(duration_s / sim.dt_tick - 1e-9))
-    rows, readings = [], []
+    buf = np.empty((n_ticks // every + 2, sim._nraw)) if record else None
+    nrow = 0
+    readings = []
     last_sign = 1.0
     end_detail = f"t = {duration_s:g} s reached"
     reached = x_stop is None
@@ -251,7 +280,8 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
             end_detail = f"x of A = {d.qpos[0]:.4f} m >= x_stop = {x_stop:g} m"
             reached = True
             if record:
-                rows.append(sim.record())
+                sim.record(buf[nrow])
+                nrow += 1
                 readings.append(_reading_row(p, path, d, last_sign) if voltages is None else None)
             break
         if voltages is None:
@@ -267,7 +297,8 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
                 U1, U2 = float(np.clip(U1, -p.U_max, p.U_max)), float(np.clip(U2, -p.U_max, p.U_max))
         d.ctrl[0], d.ctrl[1] = float(U1), float(U2)
         if record and k % every == 0:
-            rows.append(sim.record())
+            sim.record(buf[nrow])
+            nrow += 1
             readings.append(rd)
         if k == n_ticks:
             break
@@ -287,7 +318,7 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     }
     if not record:
         return RunResult(name, "mujoco", p, {"t_s": np.array([sim.t])}, [Event(sim.t, "end", end_detail)], extra)
-    raw = np.array(rows)
+    raw = buf[:nrow]
     columns, events = _columns(p, sim, path, raw, readings, voltages is None)
     events.append(Event(float(columns["t_s"][-1]), "end", end_detail))
     events.sort(key=lambda e: e.t_s)

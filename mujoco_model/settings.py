@@ -52,7 +52,7 @@ class MujocoSettings:
     integrator: str = "implicitfast"
     cone: str = "elliptic"
     impratio: float = 10.0
-    solref: tuple[float, float] = (0.004, 1.0)
+    solref: tuple[float, float] = (0.002, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
     noslip_iterations: int = 0
     iterations: int = 100

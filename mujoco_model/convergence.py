@@ -1,0 +1,259 @@
+"""Convergence study of the MuJoCo model's solver settings: ``python -m mujoco_model.convergence``.
+
+Prints a table and writes ``docs/mujoco_convergence.md``. Each row changes one setting of the
+defaults (`MujocoSettings()`) and measures:
+
+* statics: the relative error of the wheel and caster loads against p.Ns and p.N_caster_static;
+* a quasi-steady turn (open loop U1 = 2.6 V, U2 = -1.2 V from a rolling start; averages over
+  t = 4..5 s): the roll-moment balance of the rigid robot, N1 - N2 = M h a_y / l with a_y the
+  measured lateral acceleration of C1 (our reference, written here; not the analytic package),
+  also with the wheels' spin gyroscopic moment Omega Jky (phi1dot + phi2dot) / l that the simple
+  balance leaves out; the contact points' creep (slip) speeds; normal-force chatter (standard
+  deviation about a quadratic trend); contacts per wheel;
+* speed: MuJoCo steps per second of ``mj_step`` alone, and of a whole run (Python control loop,
+  sensor, controller, logging included);
+* for the timestep rows, the change of V and N1 at t = 5 s against the finest timestep.
+
+Nothing here uses the paper's equations of motion.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path as FsPath
+
+import mujoco
+import numpy as np
+
+from diffdrive.params import Params
+from diffdrive.path import s_curve, straight_line
+from diffdrive.scenarios import SCENARIOS
+from mujoco_model.run import Simulation, run, run_scenario
+from mujoco_model.settings import MujocoSettings
+
+TURN_U = (2.6, -1.2)  # V
+TURN_START = (0.5, 1.0)  # V (m/s), Omega (rad/s) of the rolling start
+TURN_WINDOW = (4.0, 5.0)  # s
+
+VARIANTS: list[tuple[str, dict]] = [
+    ("default", {}),
+    ("timestep 1e-4 s", {"timestep": 1e-4}),
+    ("timestep 2.5e-4 s", {"timestep": 2.5e-4}),
+    ("timestep 1e-3 s", {"timestep": 1e-3}),
+    ("integrator euler", {"integrator": "euler"}),
+    ("integrator implicit", {"integrator": "implicit"}),
+    ("cone pyramidal", {"cone": "pyramidal"}),
+    ("impratio 1", {"impratio": 1.0}),
+    ("impratio 100", {"impratio": 100.0}),
+    ("noslip 10", {"noslip_iterations": 10}),
+    ("solref 0.001 s", {"solref": (0.001, 1.0)}),
+    ("solref 0.004 s", {"solref": (0.004, 1.0)}),
+    ("solref 0.02 s (MuJoCo default)", {"solref": (0.02, 1.0)}),
+    ("solimp MuJoCo default", {"solimp": (0.9, 0.95, 0.001, 0.5, 2.0)}),
+    ("wheel ellipsoid", {"wheel_geom": "ellipsoid"}),
+    ("wheel cylinder", {"wheel_geom": "cylinder"}),
+    ("rolling condim6", {"rolling": "condim6"}),
+]
+
+
+def static_errors(p: Params, s: MujocoSettings) -> dict:
+    sim = Simulation(p, straight_line(), s)
+    for _ in range(200):
+        sim.tick(0.0, 0.0)
+    mujoco.mj_forward(sim.m, sim.d)
+    N1, N2 = sim.normal_forces()
+    Nc = sim.d.sensordata[sim.ix.contact[2]][3]
+    return {"static_wheel_err": max(abs(N1 - p.Ns), abs(N2 - p.Ns)) / p.Ns,
+            "static_caster_err": abs(Nc - p.N_caster_static) / p.N_caster_static}
+
+
+def _detrended_std(t: np.ndarray, x: np.ndarray) -> float:
+    c = np.polyfit(t - t.mean(), x, 2)
+    return float(np.std(x - np.polyval(c, t - t.mean())))
+
+
+def turn(p: Params, s: MujocoSettings) -> dict:
+    t0 = time.perf_counter()
+    r = run(p, straight_line(), voltages=lambda p, t: TURN_U, duration_s=TURN_WINDOW[1],
+            initial_velocity=TURN_START, settings=s)
+    wall = time.perf_counter() - t0
+    t = r["t_s"]
+    sel = (t > TURN_WINDOW[0]) & (t <= TURN_WINDOW[1] + 1e-9)
+
+    def mean(c):
+        return float(np.mean(r[c][sel]))
+
+    ay = mean("ay_C1_m_s2")
+    dN = mean("N1_N") - mean("N2_N")
+    ref = p.M * p.h * ay / p.l
+    gyro = mean("Omega_rad_s") * p.Jky * (mean("phi1dot_rad_s") + mean("phi2dot_rad_s")) / p.l
+    return {
+        "V": mean("V_m_s"), "Omega": mean("Omega_rad_s"), "ay": ay, "dN": dN,
+        "roll_err": (dN - ref) / ref, "roll_gyro_err": (dN - ref - gyro) / (ref + gyro),
+        "creep_lat": float(np.max(np.abs(np.r_[r["vslip_lat1_m_s"][sel], r["vslip_lat2_m_s"][sel]]))),
+        "creep_lat_mean": float(np.mean(np.abs(r["vslip_lat1_m_s"][sel]))),
+        "creep_pred": mean("V_m_s") * mean("Omega_rad_s") * s.solimp[1] * s.solref[0] / 2,
+        "creep_long": float(np.max(np.abs(np.r_[r["vslip_long1_m_s"][sel], r["vslip_long2_m_s"][sel]]))),
+        "chatter": max(_detrended_std(t[sel], r["N1_N"][sel]), _detrended_std(t[sel], r["N2_N"][sel])),
+        "contacts": (int(min(r["ncontact1"][sel].min(), r["ncontact2"][sel].min())),
+                     int(max(r["ncontact1"][sel].max(), r["ncontact2"][sel].max()))),
+        "util_max": float(np.nanmax(np.r_[r["util1"][sel], r["util2"][sel]])),
+        "V_end": float(r["V_m_s"][-1]), "N1_end": float(r["N1_N"][-1]),
+        "run_steps_per_s": r.extra["mujoco"]["steps_per_second"], "run_wall_s": wall,
+    }
+
+
+def step_rate(p: Params, s: MujocoSettings, n: int = 4000) -> float:
+    sim = Simulation(p, straight_line(), s)
+    sim.place(sim.start, *TURN_START)
+    sim.d.ctrl[:] = TURN_U
+    t0 = time.perf_counter()
+    mujoco.mj_step(sim.m, sim.d, n)
+    return n / (time.perf_counter() - t0)
+
+
+def logging_overhead(p: Params, repeats: int = 3) -> dict:
+    """Wall time of a run with the 500 Hz log against the same run without logging."""
+    out = {}
+    for label, kw in (("straight (open loop, 5 s)", dict(voltages=lambda p, t: (p.U0, p.U0), duration_s=5.0)),
+                      ("s-curve (closed loop, 5 s)", dict(voltages=None, duration_s=5.0))):
+        path = straight_line() if label.startswith("straight") else s_curve()
+        times = {}
+        for rec in (False, True):
+            best = np.inf
+            for _ in range(repeats):
+                res = run(p, path, record=rec, **kw)
+                best = min(best, res.extra["mujoco"]["wall_s"])
+            times[rec] = best
+        out[label] = (times[False], times[True], times[True] / times[False])
+    return out
+
+
+def study(p: Params | None = None) -> dict:
+    p = p or Params()
+    rows = []
+    for name, change in VARIANTS:
+        s = MujocoSettings().replace(**change)
+        row = {"name": name}
+        try:
+            row.update(static_errors(p, s))
+            row.update(turn(p, s))
+            row["mj_steps_per_s"] = step_rate(p, s)
+        except Exception as exc:  # a failing variant is a result too
+            row["error"] = str(exc)
+        rows.append(row)
+        print(_fmt_row(row), flush=True)
+    finest = next(r for r in rows if r["name"] == "timestep 1e-4 s")
+    for r in rows:
+        if r["name"].startswith("timestep") or r["name"] == "default":
+            r["dV_finest"] = r["V_end"] - finest["V_end"]
+            r["dN1_finest"] = r["N1_end"] - finest["N1_end"]
+    t0 = time.perf_counter()
+    sc = run_scenario(p, SCENARIOS["s-curve"])
+    s_curve_wall = time.perf_counter() - t0
+    return {"rows": rows, "logging": logging_overhead(p), "s_curve_wall_s": s_curve_wall,
+            "s_curve_sim_s": float(sc["t_s"][-1]), "settings": MujocoSettings().to_dict()}
+
+
+HEADER = ("| variant | static wheel err | static caster err | roll err (M h a_y / l) | roll err (+ gyro) | "
+          "lat. creep m/s | long. creep m/s | N chatter N | contacts/wheel | mj_step/s | run steps/s |")
+
+
+def _fmt_row(r: dict) -> str:
+    if "error" in r:
+        return f"| {r['name']} | failed: {r['error']} |"
+    return (f"| {r['name']} | {r['static_wheel_err']:.1e} | {r['static_caster_err']:.1e} | "
+            f"{r['roll_err']:+.2e} | {r['roll_gyro_err']:+.1e} | {r['creep_lat']:.2e} | {r['creep_long']:.1e} | "
+            f"{r['chatter']:.1e} | {r['contacts'][0]}-{r['contacts'][1]} | {r['mj_steps_per_s']:.0f} | "
+            f"{r['run_steps_per_s']:.0f} |")
+
+
+def markdown(res: dict) -> str:
+    rows = res["rows"]
+    d = rows[0]
+    p = Params()
+    by = {r["name"]: r for r in rows}
+    lines = [
+        "# MuJoCo model: convergence study of the solver settings",
+        "",
+        "Generated by `python -m mujoco_model.convergence` (do not edit by hand). Paper parameters;",
+        "each row changes one setting of the defaults `MujocoSettings()`:",
+        "",
+        "```",
+        *(f"{k} = {v}" for k, v in res["settings"].items()),
+        "```",
+        "",
+        "Metrics: *static err*: relative error of the wheel loads against Ns = "
+        f"{p.Ns:.4f} N and of the caster load against {p.N_caster_static:.4f} N after settling; "
+        f"*roll err*: quasi-steady turn (U1 = {TURN_U[0]} V, U2 = {TURN_U[1]} V, rolling start V = "
+        f"{TURN_START[0]} m/s, Omega = {TURN_START[1]} rad/s, averages over t = {TURN_WINDOW[0]}..{TURN_WINDOW[1]} s),"
+        " relative error of the measured N1 - N2 against the roll-moment balance of the rigid robot "
+        "M h a_y / l (a_y: measured lateral acceleration of C1), and against that balance plus the wheels' "
+        "spin gyroscopic moment Omega Jky (phi1dot + phi2dot) / l; *creep*: largest contact-point slip "
+        "speed of a wheel that should not slip, lateral and longitudinal; *N chatter*: standard deviation "
+        "of N1, N2 about a quadratic trend in the window; *contacts/wheel*: MuJoCo contacts per wheel "
+        "(min-max); *mj_step/s*: MuJoCo steps per second of `mj_step` alone; *run steps/s*: of the whole "
+        "run including the Python control loop and logging.",
+        "",
+        HEADER,
+        "|" + "---|" * 11,
+        *(_fmt_row(r) for r in rows),
+        "",
+        f"In the default run the turn has V = {d['V']:.3f} m/s, Omega = {d['Omega']:.3f} rad/s, "
+        f"a_y = {d['ay']:.3f} m/s^2, N1 - N2 = {d['dN']:.4f} N, largest friction utilisation "
+        f"{d['util_max']:.3f}.",
+        "",
+        "## Timestep convergence (change at t = 5 s against timestep 1e-4 s)",
+        "",
+        "| variant | dV m/s | dN1 N |",
+        "|---|---|---|",
+        *(f"| {r['name']} | {r['dV_finest']:+.2e} | {r['dN1_finest']:+.2e} |" for r in rows if "dV_finest" in r),
+        "",
+        "## Cost of logging (best of 3 wall times of the stepping loop, 500 Hz log vs none)",
+        "",
+        "| run | no log s | 500 Hz log s | ratio |",
+        "|---|---|---|---|",
+        *(f"| {k} | {a:.3f} | {b:.3f} | {c:.2f} |" for k, (a, b, c) in res["logging"].items()),
+        "",
+        f"The paper's s-curve run ({res['s_curve_sim_s']:.2f} s simulated) takes {res['s_curve_wall_s']:.2f} s "
+        "of wall time with the defaults.",
+        "",
+        "## Reading the table",
+        "",
+        f"* The roll balance without the gyroscopic term is off by {d['roll_err']:+.2%} in every row: that "
+        f"is physics the simple balance leaves out (wheel spin gyroscopics), not solver error; with it the "
+        f"default's error is {d['roll_gyro_err']:+.1e}.",
+        f"* Lateral creep is set by the contact time constant (solref): {by['solref 0.001 s']['creep_lat']:.2e} m/s "
+        f"at 0.001 s, {d['creep_lat']:.2e} at the default 0.002 s, {by['solref 0.004 s']['creep_lat']:.2e} at "
+        f"0.004 s, {by['solref 0.02 s (MuJoCo default)']['creep_lat']:.2e} at 0.02 s; it hardly depends on "
+        "impratio or noslip. Mean lateral creep against V Omega dmax timeconst / 2 (the speed at which "
+        "the contact's velocity damping b = 2 / (dmax timeconst) balances the lateral acceleration V Omega "
+        "of the wheel's contact point, which MuJoCo's velocity-level friction constraint does not see): "
+        + ", ".join(f"{r['name']}: {r['creep_lat_mean']:.3e} vs {r['creep_pred']:.3e}" for r in rows
+                    if r['name'].startswith('solref') or r['name'] == 'default') + ".",
+        f"* Cylinder wheels give {by['wheel cylinder']['contacts'][0]}-{by['wheel cylinder']['contacts'][1]} "
+        "contacts per wheel; sphere and ellipsoid give one.",
+        f"* condim 6 rolling friction: normal-force chatter {by['rolling condim6'].get('chatter', float('nan')):.2g} N "
+        f"(default {d['chatter']:.1e} N), lateral creep "
+        f"{by['rolling condim6'].get('creep_lat', float('nan')):.2g} m/s.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(FsPath(__file__).resolve().parent.parent / "docs" / "mujoco_convergence.md"))
+    args = ap.parse_args(argv)
+    print(HEADER)
+    res = study()
+    md = markdown(res)
+    FsPath(args.out).parent.mkdir(parents=True, exist_ok=True)
+    FsPath(args.out).write_text(md)
+    print(md)
+    print(f"written {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
