@@ -104,29 +104,32 @@ def turn(p: Params, s: MujocoSettings) -> dict:
     }
 
 
-def step_rate(p: Params, s: MujocoSettings, n: int = 4000) -> float:
+def step_rate(p: Params, s: MujocoSettings, n: int = 4000, repeats: int = 3) -> float:
+    """Best of `repeats` timings of ``mj_step`` alone in the turning state (steps per second)."""
     sim = Simulation(p, straight_line(), s)
     sim.place(sim.start, *TURN_START)
     sim.d.ctrl[:] = TURN_U
-    t0 = time.perf_counter()
-    mujoco.mj_step(sim.m, sim.d, n)
-    return n / (time.perf_counter() - t0)
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        mujoco.mj_step(sim.m, sim.d, n)
+        best = min(best, time.perf_counter() - t0)
+    return n / best
 
 
-def logging_overhead(p: Params, repeats: int = 3) -> dict:
-    """Wall time of a run with the 500 Hz log against the same run without logging."""
+def logging_overhead(p: Params, repeats: int = 5) -> dict:
+    """Wall time of the stepping loop with the 500 Hz log against the same run without logging
+    (best of `repeats`, the two interleaved so that machine load affects both alike)."""
     out = {}
     for label, kw in (("straight (open loop, 5 s)", dict(voltages=lambda p, t: (p.U0, p.U0), duration_s=5.0)),
                       ("s-curve (closed loop, 5 s)", dict(voltages=None, duration_s=5.0))):
         path = straight_line() if label.startswith("straight") else s_curve()
-        times = {}
-        for rec in (False, True):
-            best = np.inf
-            for _ in range(repeats):
+        best = {False: np.inf, True: np.inf}
+        for _ in range(repeats):
+            for rec in (False, True):
                 res = run(p, path, record=rec, **kw)
-                best = min(best, res.extra["mujoco"]["wall_s"])
-            times[rec] = best
-        out[label] = (times[False], times[True], times[True] / times[False])
+                best[rec] = min(best[rec], res.extra["mujoco"]["wall_s"])
+        out[label] = (best[False], best[True], best[True] / best[False])
     return out
 
 
@@ -153,7 +156,117 @@ def study(p: Params | None = None) -> dict:
     sc = run_scenario(p, SCENARIOS["s-curve"])
     s_curve_wall = time.perf_counter() - t0
     return {"rows": rows, "logging": logging_overhead(p), "s_curve_wall_s": s_curve_wall,
+            "measurements": measurements_markdown(measurements(p)),
             "s_curve_sim_s": float(sc["t_s"][-1]), "settings": MujocoSettings().to_dict()}
+
+
+def measurements(p: Params | None = None) -> dict:
+    """The single measurements quoted in docs/mujoco_model.md."""
+    import scipy.linalg
+
+    from mujoco_model.build import build_spec, mass_properties
+
+    p = p or Params()
+    out: dict = {"mass": mass_properties(p)}
+    # coasting with the motors disconnected
+    r = run(p, straight_line(), voltages=lambda p, t: (0.0, 0.0), duration_s=1.0,
+            initial_velocity=(1.0, 0.0), actuation=False)
+    sel = r["t_s"] > 0.1
+    dec = float(np.polyfit(r["t_s"][sel], r["V_m_s"][sel], 1)[0])
+    ref = float(-(p.delta / p.r) * np.mean(r["N1_N"][sel] + r["N2_N"][sel]) / p.m)
+    out["coast"] = (dec, ref, dec / ref - 1, float(r["N1_N"][sel].std()))
+    r6 = run(p, straight_line(), voltages=lambda p, t: (0.0, 0.0), duration_s=1.0,
+             initial_velocity=(1.0, 0.0), actuation=False, settings=MujocoSettings(rolling="condim6"))
+    dec6 = float(np.polyfit(r6["t_s"][sel], r6["V_m_s"][sel], 1)[0])
+    ref6 = float(-(p.delta / p.r) * np.mean(r6["N1_N"][sel] + r6["N2_N"][sel]) / p.m)
+    out["coast_condim6"] = (dec6, ref6, float(r6["N1_N"][sel].std()), float(np.ptp(r6["N1_N"][sel])))
+    # straight run against the closed form
+    rs = run_scenario(p, SCENARIOS["straight"])
+    K = p.n * p.c / p.r
+    A = np.array([[0.0, 2 * K / p.m, -2 * p.delta * p.Ns / (p.r * p.m)],
+                  [-K / p.L, -p.R / p.L, p.U0 / p.L], [0.0, 0.0, 0.0]])
+    X = np.array([scipy.linalg.expm(A * tk) @ [0.0, 0.0, 1.0] for tk in rs["t_s"]])
+    late = rs["t_s"] > 0.002
+    out["straight"] = (float(np.abs(rs["V_m_s"] - X[:, 0]).max()), float(X[-1, 0]),
+                       float(np.abs(rs["i1_A"][late] - X[late, 1]).max()),
+                       float(np.max(rs["N1_N"] + rs["N2_N"] - 2 * p.Ns)),
+                       float(np.abs(rs["vslip_long1_m_s"]).max()))
+    # dcmotor current: locked wheel, exact exponential; rk4 for contrast
+    locked = {}
+    for integ, dt in (("implicitfast", 5e-4), ("euler", 1e-3), ("rk4", 5e-4), ("rk4", 1e-3)):
+        spec = build_spec(p, settings=MujocoSettings(timestep=dt))
+        spec.option.integrator = {"implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+                                  "euler": mujoco.mjtIntegrator.mjINT_EULER,
+                                  "rk4": mujoco.mjtIntegrator.mjINT_RK4}[integ]
+        for name in ("wheel_right_joint", "wheel_left_joint"):
+            spec.joint(name).armature = 1e12
+        m = spec.compile()
+        d = mujoco.MjData(m)
+        d.ctrl[:] = 2.0
+        err = 0.0
+        for _ in range(int(round(0.002 / dt))):
+            mujoco.mj_step(m, d)
+            err = max(err, abs(d.act[0] - 2.0 / p.R * (1 - np.exp(-p.R * d.time / p.L))))
+        locked[f"{integ} dt={dt:g}"] = (err, float(d.act[0]))
+    out["locked"] = locked
+    # a sliding inner wheel (h = 0.375 m, f = 0.7, growing voltage difference): chatter
+    ramp = lambda p, t: (6 + 3 * t, 6 - 3 * t)  # noqa: E731
+    chat = {}
+    for label, s in (("default", MujocoSettings()), ("timestep 1e-4", MujocoSettings(timestep=1e-4))):
+        rr = run(p.replace(h=0.375), straight_line(), voltages=ramp, duration_s=3.6, initial_velocity=(2.0, 0.0),
+                 settings=s)
+        t = rr["t_s"]
+        w_roll = (t > 2.5) & (t < 2.9)
+        w_slide = (t > 3.3) & (t < 3.6)
+        chat[label] = (_detrended_std(t[w_roll], rr["N2_N"][w_roll]), _detrended_std(t[w_slide], rr["N2_N"][w_slide]),
+                       float(np.mean(rr["vslip_long2_m_s"][w_slide])))
+    out["sliding_chatter"] = chat
+    # lift-off: h = 0.375 m, f = 2 (no slip first), the same ramp
+    rl = run(p.replace(h=0.375, f=2.0), straight_line(), voltages=ramp, duration_s=4.0,
+             initial_velocity=(2.0, 0.0))
+    lo = rl.events_of("liftoff")
+    slips = rl.events_of("slip_onset")
+    if lo:
+        k = int(np.searchsorted(rl["t_s"], lo[0].t_s))
+        out["liftoff"] = (lo[0].t_s, lo[0].detail, float(rl["ay_C1_m_s2"][max(k - 5, 0)]),
+                          slips[0].t_s if slips else None)
+    return out
+
+
+def measurements_markdown(ms: dict) -> list[str]:
+    mp = ms["mass"]
+    c = ms["coast"]
+    c6 = ms["coast_condim6"]
+    st = ms["straight"]
+    lines = [
+        "## Single measurements quoted in docs/mujoco_model.md",
+        "",
+        f"* mass mapping (paper parameters): chassis mass {mp.chassis_mass:.4g} kg at "
+        f"({mp.chassis_com[0]:.5f}, {mp.chassis_com[1]:.1f}, {mp.chassis_com[2]:.5f}) m from A, principal "
+        f"inertia ({mp.chassis_inertia[0]:.5f}, {mp.chassis_inertia[1]:.5f}, {mp.chassis_inertia[2]:.5f}) kg m^2; "
+        f"wheel inertia ({mp.wheel_inertia[0]:.3g}, {mp.wheel_inertia[1]:.3g}, {mp.wheel_inertia[2]:.3g}) kg m^2; "
+        f"armature {mp.armature:.3g} kg m^2.",
+        f"* coasting from 1 m/s, motors disconnected: deceleration {c[0]:.6f} m/s^2 against "
+        f"-(delta/r)(N1+N2)/m = {c[1]:.6f} m/s^2 (relative difference {c[2]:+.1e}); std of N1 {c[3]:.1e} N.",
+        f"* the same with condim 6 rolling friction: deceleration {c6[0]:.5f} against {c6[1]:.5f} m/s^2, but "
+        f"N1 chatters: std {c6[2]:.3g} N, peak-to-peak {c6[3]:.3g} N (static load {Params().Ns:.4g} N).",
+        f"* straight run (U1 = U2 = U0, 5 s) against the closed form: max |dV| = {st[0]:.2e} m/s (final V "
+        f"{st[1]:.4f} m/s), max |di| = {st[2]:.2e} A after 2 ms; N1 + N2 exceeds 2 Ns by up to {st[3]:.3f} N "
+        f"(load transfer from the caster under traction); longitudinal creep <= {st[4]:.1e} m/s.",
+        "* locked-wheel voltage step (2 V), max |i - U/R (1 - exp(-R t/L))| over 2 ms, and i at 2 ms: "
+        + "; ".join(f"{k}: {e:.1e} A, i = {i:.4g} A" for k, (e, i) in ms["locked"].items()) + ".",
+        "* sliding inner wheel (h = 0.375 m, f = 0.7, U = 6 +- 3t V from 2 m/s): std of N2 while rolling "
+        "(t = 2.5..2.9 s) and while wheel 2 slides (t = 3.3..3.6 s), about a quadratic trend, and the mean "
+        "longitudinal slip speed of wheel 2: "
+        + "; ".join(f"{k}: {a:.3g} N, {b:.3g} N, {v:.3g} m/s" for k, (a, b, v) in ms["sliding_chatter"].items())
+        + ".",
+    ]
+    if "liftoff" in ms:
+        t, detail, ay, slip_t = ms["liftoff"]
+        lines.append(f"* lift-off (h = 0.375 m, f = 2, same ramp): first `liftoff` at t = {t:.3f} s ({detail}), "
+                     f"lateral acceleration of C1 just before: {ay:.3f} m/s^2; first slip_onset: "
+                     f"{'none' if slip_t is None else f'{slip_t:.3f} s'}.")
+    return lines
 
 
 HEADER = ("| variant | static wheel err | static caster err | roll err (M h a_y / l) | roll err (+ gyro) | "
@@ -210,7 +323,7 @@ def markdown(res: dict) -> str:
         "|---|---|---|",
         *(f"| {r['name']} | {r['dV_finest']:+.2e} | {r['dN1_finest']:+.2e} |" for r in rows if "dV_finest" in r),
         "",
-        "## Cost of logging (best of 3 wall times of the stepping loop, 500 Hz log vs none)",
+        "## Cost of logging (best of 5 interleaved wall times of the stepping loop, 500 Hz log vs none)",
         "",
         "| run | no log s | 500 Hz log s | ratio |",
         "|---|---|---|---|",
@@ -237,6 +350,8 @@ def markdown(res: dict) -> str:
         f"* condim 6 rolling friction: normal-force chatter {by['rolling condim6'].get('chatter', float('nan')):.2g} N "
         f"(default {d['chatter']:.1e} N), lateral creep "
         f"{by['rolling condim6'].get('creep_lat', float('nan')):.2g} m/s.",
+        "",
+        *res["measurements"],
     ]
     return "\n".join(lines) + "\n"
 
