@@ -20,9 +20,11 @@ IX, IY, IPSI, IPHI1, IPHI2, IV, IOM, II1, II2 = range(9)
 
 
 def initial_state(scenario: Scenario) -> np.ndarray:
-    """The paper's initial state at the scenario's start pose: at rest, no current."""
+    """The paper's initial state at the scenario's start pose: at rest, no current (or rolling with
+    the scenario's initial_velocity, wheels rolling without slip)."""
     y0 = np.zeros(9)
     y0[[IX, IY, IPSI]] = scenario.start
+    y0[[IV, IOM]] = scenario.initial_velocity
     return y0
 
 

@@ -56,14 +56,20 @@ def simulate(p: Params, scenario: Scenario, duration_s: float | None = None,
     events: list[Event] = []
     segments = []  # (t0, t1, dense, modes, last_sign)
     stopped = False
+    breaks = sorted(b for b in scenario.breaks if 0 < b < t_end)
     for _ in range(st.max_segments):
-        sol, fired = _segment(p, scenario, t, t_end, y, modes, last_sign, st)
+        t_seg = next((b for b in breaks if b > t), t_end)
+        sol, fired = _segment(p, scenario, t, t_seg, y, modes, last_sign, st)
         segments.append((t, sol.t[-1], sol.sol, modes, last_sign))
         for name, t_ev in fired.recorded:
             events.append(Event(float(t_ev), name[0], name[1]))
         t, y = float(sol.t[-1]), sol.y[:, -1].copy()
         if fired.terminal is None:
-            break
+            if t >= t_end:
+                break
+            # an input discontinuity: restart there, with the modes the new inputs give
+            modes = _modes_at(p, scenario, t, y, last_sign, modes)
+            continue
         kind, k = fired.terminal
         if kind == "x_stop":
             events.append(Event(t, "end", f"x reached {scenario.x_stop} m"))
@@ -102,8 +108,7 @@ def _mode_name(s: float) -> str:
 
 
 def _modes_at(p, scenario, t, y, last_sign, hint):
-    U1, U2, _ = model.inputs(p, scenario, t, y, last_sign)
-    # the currents do not jump, the modes are chosen for the state as it is
+    # the currents do not jump, so the modes follow from the state as it is
     return dynamics.choose_modes(p, y[IV], y[IOM], y[model.II1], y[model.II2], hint)
 
 

@@ -26,6 +26,8 @@ class Scenario:
     length of the run (for runs with `x_stop`: the time limit, an error if reached first).
     x_stop: end the run when A's x reaches it (None: run for duration_s). open_loop: voltages
     ``(p, t) -> (U1, U2)`` in volts, or None for closed-loop eq. (9). start: x, y, psi of A.
+    breaks: times (s) where open-loop voltages jump (integrators restart there).
+    initial_velocity: (V m/s, Omega rad/s) of a rolling start (default: at rest, as the paper).
     """
 
     name: str
@@ -35,6 +37,8 @@ class Scenario:
     open_loop: Callable[[Params, float], tuple[float, float]] | None = None
     start: tuple[float, float, float] = S_START
     description: str = ""
+    breaks: tuple[float, ...] = ()
+    initial_velocity: tuple[float, float] = (0.0, 0.0)
 
     @property
     def closed_loop(self) -> bool:
@@ -49,6 +53,18 @@ def _zero_voltages(p: Params, t: float) -> tuple[float, float]:
     return 0.0, 0.0
 
 
+# step-steer: U1 = U2 = U0 until STEER_T, then U1 - U2 = 2 STEER_DU (a step in the yaw torque at speed)
+STEER_T = 3.0  # s: V is about 1.4 m/s by then with the paper's parameters
+STEER_DU = 2.0  # V
+STEER_END = 7.0  # s
+
+
+def _step_steer(p: Params, t: float) -> tuple[float, float]:
+    if t < STEER_T:
+        return p.U0, p.U0
+    return p.U0 + STEER_DU, p.U0 - STEER_DU
+
+
 def _registry() -> dict[str, Scenario]:
     return {
         "static": Scenario(
@@ -57,6 +73,10 @@ def _registry() -> dict[str, Scenario]:
         "straight": Scenario(
             "straight", straight_line(), 5.0, open_loop=_equal_voltages,
             description="U1 = U2 = U0 from rest: straight acceleration (closed-form solution)"),
+        "step-steer": Scenario(
+            "step-steer", straight_line(), STEER_END, open_loop=_step_steer, breaks=(STEER_T,),
+            description=f"U1 = U2 = U0, then at t = {STEER_T} s a step U1 - U2 = {2 * STEER_DU} V: the "
+                        "Omegadot term of eq. (5) in a transient"),
         "s-curve": Scenario(
             "s-curve", s_curve(), 30.0, x_stop=X_STOP_S_CURVE,
             description="the paper's line-following run (Figs. 3, 4) until x >= 14.05 m"),

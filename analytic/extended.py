@@ -1,0 +1,112 @@
+"""Extended criteria (OURS, not the paper's): eqs. (5), (8), (13) with the effects they leave out.
+
+The paper's eq. (5) keeps only the lateral load transfer, and eq. (8) only the total lateral
+force. A full contact model also has:
+
+* longitudinal load transfer: C1 (height h) accelerating along x1 with a_x = Vdot - a Omega^2
+  shifts load between the wheel pair and the smooth support (in a steady turn a_x = -a Omega^2,
+  so the turn itself moves load to the support);
+* the wheels' spin gyroscopics: each wheel's spin momentum Jky phi_k dot (along y1) turned at
+  Omega needs a roll moment Jky Omega (phi1dot + phi2dot), which the floor supplies through
+  N1 - N2 (rotor momentum n Jry phi dot is left out: MuJoCo's armature, which carries the rotors'
+  inertia there, has no gyroscopic effect either);
+* the wheels' traction forces in each wheel's own friction budget: with a frictionless support,
+  the floor forces at the wheels alone accelerate C1 and turn the robot about it, so they follow
+  from the motion (V, Omega, Vdot, Omegadot) whatever the motors do:
+
+      Fx1 + Fx2 = (m1 + 2 mk) a_x,   l (Fx1 - Fx2) = J1 Omegadot + a (m1 + 2 mk) a_y,
+      Fy1 + Fy2 = (m1 + 2 mk) a_y,   split in proportion to N_k (equal utilisation)
+
+  and a wheel slips when sqrt(Fx_k^2 + Fy_k^2) > f N_k ("8-ext"). In a steady turn the inner
+  wheel must brake (Fx < 0) to supply the yaw moment a (m1 + 2 mk) a_y while its load falls, so it
+  slips before it lifts unless its friction is large.
+
+Derivations: ``docs/model.md`` (section "What the reduced model leaves out") and
+``docs/validation.md``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import brentq
+
+from analytic import equations as eq
+from diffdrive.params import Params
+
+
+def accelerations_C1(p: Params, V, Omega, Vdot, Omegadot):
+    """C1's acceleration in the body frame, (a_x, a_y), m/s^2, from rigid-body kinematics."""
+    return Vdot - p.a * Omega**2, eq.lateral_acceleration(p, V, Omega, Omegadot)
+
+
+def normal_forces_ext(p: Params, V, Omega, Vdot, Omegadot):
+    """"5-ext": N1, N2 and the support's Nc with longitudinal load transfer and wheel-spin
+    gyroscopics, N. Reduces to eq. (5) when a_x = 0 and Jky = 0."""
+    ax, ay = accelerations_C1(p, V, Omega, Vdot, Omegadot)
+    N_pair = p.M * (p.g * p.a1 + p.h * ax) / (p.a + p.a1)  # pitch balance about the support
+    gyro = p.Jky * Omega * 2.0 * V / p.r  # Jky Omega (phi1dot + phi2dot), N m
+    split = (p.M * p.h * ay + gyro) / (2.0 * p.l)  # roll balance about the contact line
+    return N_pair / 2 + split, N_pair / 2 - split, p.M * p.g - N_pair
+
+
+def wheel_floor_forces(p: Params, V, Omega, Vdot, Omegadot, N1, N2):
+    """Floor forces on the wheels in the body frame (Fx1, Fy1, Fx2, Fy2), N, from the motion
+    (see the module docstring); the lateral total is split in proportion to N_k."""
+    ax, ay = accelerations_C1(p, V, Omega, Vdot, Omegadot)
+    sum_x = p.M * ax
+    diff_x = (p.J1 * Omegadot + p.a * p.M * ay) / p.l
+    Fy = p.M * ay
+    Nsum = N1 + N2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share1 = np.where(Nsum > 0, np.clip(N1, 0, None) / Nsum, 0.5)
+    return (sum_x + diff_x) / 2, Fy * share1, (sum_x - diff_x) / 2, Fy * (1 - share1)
+
+
+def utilisation_ext(p: Params, V, Omega, Vdot, Omegadot):
+    """"8-ext": per-wheel friction utilisation sqrt(Fx^2 + Fy^2) / (f N) with the 5-ext loads
+    (inf for an unloaded wheel that must carry a force)."""
+    N1, N2, _ = normal_forces_ext(p, V, Omega, Vdot, Omegadot)
+    Fx1, Fy1, Fx2, Fy2 = wheel_floor_forces(p, V, Omega, Vdot, Omegadot, N1, N2)
+    out = []
+    for Fx, Fy, N in ((Fx1, Fy1, N1), (Fx2, Fy2, N2)):
+        F = np.hypot(Fx, Fy)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out.append(np.where(N > 0, F / (p.f * N), np.where(F > 0, np.inf, 0.0)))
+    return out[0], out[1]
+
+
+def steady_turn(p: Params, radius: float, VOmega):
+    """V, Omega of a steady left turn in which A moves on a circle of `radius` (m) with V |Omega| = VOmega."""
+    V = np.sqrt(np.asarray(VOmega, float) * radius)
+    return V, V / radius
+
+
+def steady_onsets(p: Params, radius: float, q_max: float = 200.0) -> dict:
+    """Predicted onsets, as V |Omega| (m/s^2), of a steady left turn of A on a circle of `radius`:
+
+    ``eq8_slip`` and ``eq13_liftoff`` (the paper's, independent of the radius),
+    ``ext_slip`` (first wheel over its friction budget, 8-ext, and which wheel),
+    ``ext_liftoff`` (inner wheel's 5-ext load reaches 0; NaN if it never does below q_max).
+    """
+
+    def util_max(q):
+        V, Om = steady_turn(p, radius, q)
+        u1, u2 = utilisation_ext(p, V, Om, 0.0, 0.0)
+        return max(float(u1), float(u2))
+
+    def inner_load(q):
+        V, Om = steady_turn(p, radius, q)
+        return float(normal_forces_ext(p, V, Om, 0.0, 0.0)[1])
+
+    out = {"eq8_slip": float(eq.slip_boundary_VOmega_eq8(p)),
+           "eq13_liftoff": float(eq.liftoff_boundary_VOmega_eq13(p))}
+    out["ext_liftoff"] = float(brentq(inner_load, 1e-9, q_max)) if inner_load(q_max) < 0 else float("nan")
+    hi = out["ext_liftoff"] * (1 - 1e-9) if np.isfinite(out["ext_liftoff"]) else q_max
+    out["ext_slip"] = float(brentq(lambda q: util_max(q) - 1.0, 1e-9, hi)) if util_max(hi) > 1 else float("nan")
+    if np.isfinite(out["ext_slip"]):
+        V, Om = steady_turn(p, radius, out["ext_slip"])
+        u1, u2 = utilisation_ext(p, V, Om, 0.0, 0.0)
+        out["ext_slip_wheel"] = 1 if u1 >= u2 else 2
+    else:
+        out["ext_slip_wheel"] = None
+    return out

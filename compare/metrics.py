@@ -1,0 +1,111 @@
+"""Agreement metrics between a MuJoCo run and the reduced model.
+
+Eq. (5) is judged two ways: on MuJoCo's *own* measured state (V, Omega, Vdot, Omegadot put into
+eq. 5 — this isolates the formula from any drift of the trajectory) and against the analytic
+model's own run of the same scenario (formula and trajectory together).
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+from analytic import equations as eq
+from analytic import extended
+from diffdrive.params import Params
+from diffdrive.results import RunResult
+
+# Savitzky-Golay differentiation of MuJoCo's logged V and Omega (500 Hz): a 41-sample (80 ms)
+# cubic window removes the contact solver's step-to-step noise but passes the step-steer transient
+# (yaw time constant J / D ~ 1 s)
+SG_WINDOW = 41
+SG_ORDER = 3
+
+
+def derivative(t: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """dx/dt of a uniformly logged signal by Savitzky-Golay differentiation."""
+    dt = float(np.median(np.diff(t)))
+    window = min(SG_WINDOW, len(x) - (1 - len(x) % 2))
+    if window <= SG_ORDER:
+        return np.gradient(x, t)
+    return savgol_filter(x, window, SG_ORDER, deriv=1, delta=dt)
+
+
+def mujoco_state(res: RunResult) -> dict[str, np.ndarray]:
+    """V, Omega and their rates from a MuJoCo run (rates by differentiation)."""
+    t = res["t_s"]
+    return {"t": t, "V": res["V_m_s"], "Omega": res["Omega_rad_s"],
+            "Vdot": derivative(t, res["V_m_s"]), "Omegadot": derivative(t, res["Omega_rad_s"])}
+
+
+def eq5_on_mujoco_state(p: Params, res: RunResult, model: str = "5") -> tuple[np.ndarray, np.ndarray]:
+    """N1, N2 predicted from MuJoCo's own state: by eq. (5) (`model` "5") or by 5-ext."""
+    s = mujoco_state(res)
+    if model == "5":
+        return eq.normal_forces(p, s["V"], s["Omega"], s["Omegadot"])
+    N1, N2, _ = extended.normal_forces_ext(p, s["V"], s["Omega"], s["Vdot"], s["Omegadot"])
+    return N1, N2
+
+
+def force_errors(p: Params, N_pred: tuple, N_meas: tuple, mask=None) -> dict:
+    """RMS and max error over both wheels, N and as a fraction of Ns."""
+    err = np.concatenate([np.asarray(a) - np.asarray(b) for a, b in zip(N_pred, N_meas, strict=True)])
+    if mask is not None:
+        err = err[np.concatenate([mask, mask])]
+    rms, mx = float(np.sqrt(np.mean(err**2))), float(np.max(np.abs(err)))
+    return {"N_rms_N": rms, "N_max_N": mx, "N_rms_over_Ns": rms / p.Ns, "N_max_over_Ns": mx / p.Ns}
+
+
+def on_grid(res: RunResult, column: str, t: np.ndarray) -> np.ndarray:
+    return np.interp(t, res["t_s"], res[column])
+
+
+def trajectory_metrics(a: RunResult, b: RunResult) -> dict:
+    """C5's path deviation between two runs at equal times, mean abs(Delta), traversal times."""
+    t_end = min(a.t[-1], b.t[-1])
+    t = np.linspace(0.0, t_end, 2001)
+    dx = on_grid(a, "sensor_x_m", t) - on_grid(b, "sensor_x_m", t)
+    dy = on_grid(a, "sensor_y_m", t) - on_grid(b, "sensor_y_m", t)
+    return {
+        "C5_deviation_max_m": float(np.max(np.hypot(dx, dy))),
+        "C5_deviation_rms_m": float(np.sqrt(np.mean(dx**2 + dy**2))),
+        "mean_abs_Delta_m": [mean_abs_delta(a), mean_abs_delta(b)],
+        "traversal_time_s": [float(a.t[-1]), float(b.t[-1])],
+    }
+
+
+def mean_abs_delta(res: RunResult) -> float:
+    """Time-average of abs(Delta) over the run (trapezoid rule), m."""
+    t, d = res["t_s"], np.abs(res["Delta_m"])
+    return float(np.trapezoid(d, t) / (t[-1] - t[0]))
+
+
+def signal_rms(a: RunResult, b: RunResult, column: str) -> float:
+    """RMS difference of one column between two runs on a's time grid (within both)."""
+    t = a.t[a.t <= b.t[-1]]
+    return float(np.sqrt(np.mean((on_grid(a, column, t) - on_grid(b, column, t)) ** 2)))
+
+
+_WHEEL = re.compile(r"wheel (\d)")
+
+
+def mujoco_onsets(res: RunResult) -> list[dict]:
+    """MuJoCo's slip and lift-off onsets, in time order: {t_s, kind, wheel, VOmega_m_s2, radius_m}.
+
+    kind is `lateral_slip`, `longitudinal_slip` or `liftoff`; VOmega is V |Omega| at that instant
+    and radius_m the instantaneous radius V / Omega of A's path."""
+    out = []
+    for e in res.events:
+        if e.kind not in ("slip_onset", "liftoff"):
+            continue
+        if e.kind == "liftoff":
+            kind = "liftoff"
+        else:
+            kind = "lateral_slip" if e.detail.startswith("lateral") else "longitudinal_slip"
+        m = _WHEEL.search(e.detail)
+        V, Om = on_grid(res, "V_m_s", np.array([e.t_s]))[0], on_grid(res, "Omega_rad_s", np.array([e.t_s]))[0]
+        out.append({"t_s": e.t_s, "kind": kind, "wheel": int(m.group(1)) if m else None,
+                    "VOmega_m_s2": float(abs(V * Om)), "radius_m": float(V / Om) if Om else float("inf")})
+    return sorted(out, key=lambda o: o["t_s"])
