@@ -168,6 +168,10 @@ def measurements(p: Params | None = None) -> dict:
 
     p = p or Params()
     out: dict = {"mass": mass_properties(p)}
+    sim = Simulation(p, straight_line())
+    out["settled_z_A"] = float(sim.d.qpos[2])
+    out["hinge_moment"] = (2 * p.delta * p.Ns, p.M * p.g * p.a)
+    out["rotor_gyro_ratio"] = p.n * p.Jry / p.Jky
     # coasting with the motors disconnected
     r = run(p, straight_line(), voltages=lambda p, t: (0.0, 0.0), duration_s=1.0,
             initial_velocity=(1.0, 0.0), actuation=False)
@@ -241,6 +245,10 @@ def measurements_markdown(ms: dict) -> list[str]:
     lines = [
         "## Single measurements quoted in docs/mujoco_model.md",
         "",
+        f"* settled height of A: {ms['settled_z_A']:.8f} m (r = {Params().r} m); pitch moment of the two "
+        f"hinge reactions of the rolling resistance 2 delta Ns = {ms['hinge_moment'][0]:.4f} N m against "
+        f"M g a = {ms['hinge_moment'][1]:.3f} N m; rotor/wheel gyroscopic ratio n Jry / Jky = "
+        f"{ms['rotor_gyro_ratio']:.3f}.",
         f"* mass mapping (paper parameters): chassis mass {mp.chassis_mass:.4g} kg at "
         f"({mp.chassis_com[0]:.5f}, {mp.chassis_com[1]:.1f}, {mp.chassis_com[2]:.5f}) m from A, principal "
         f"inertia ({mp.chassis_inertia[0]:.5f}, {mp.chassis_inertia[1]:.5f}, {mp.chassis_inertia[2]:.5f}) kg m^2; "

@@ -154,3 +154,56 @@ def test_debounce_needs_minimum_duration():
     state, ons, offs = _debounce(t, x < 0.01, x > 0.05, 0.005)
     assert ons == [pytest.approx(t[30])] and offs == [pytest.approx(t[40])]
     assert not state[10] and state[30:40].all() and not state[41:].any()
+
+
+def test_slip_onset_on_a_slippery_floor(p):
+    """f = 0.05 cannot carry the turn's lateral acceleration: both wheels slip sideways."""
+    r = run(p.replace(f=0.05), straight_line(), voltages=lambda p, t: (2.6, -1.2), duration_s=0.5,
+            initial_velocity=(0.5, 1.0))
+    details = [e.detail for e in r.events_of("slip_onset")]
+    assert any(d.startswith("lateral, wheel 1") for d in details)
+    assert any(d.startswith("lateral, wheel 2") for d in details)
+    assert r["slip1"].max() == 1.0
+
+
+def test_liftoff_of_the_inner_wheel(p):
+    """h = 0.375 m and f = 2 (no slip first): a growing voltage difference lifts the inner wheel
+    (wheel 2, turning left) before anything slips."""
+    r = run(p.replace(h=0.375, f=2.0), straight_line(), voltages=lambda p, t: (6 + 3 * t, 6 - 3 * t),
+            duration_s=3.9, initial_velocity=(2.0, 0.0))
+    lifts = r.events_of("liftoff")
+    assert lifts and lifts[0].detail.startswith("wheel 2")
+    assert not r.events_of("slip_onset")
+    k = int(np.searchsorted(r["t_s"], lifts[0].t_s))
+    assert r["lifted2"][k + 5] == 1.0 and r["N1_N"][k + 5] > p.M * p.g * p.a1 / (p.a + p.a1) * 0.9
+    assert r["lifted2"][: k - 1].max() == 0.0
+
+
+@pytest.mark.slow
+def test_condim6_rolling_friction_chatters(p):
+    """Why rolling resistance is not MuJoCo's condim 6: a coasting wheel's normal force chatters."""
+    r = run(p, straight_line(), voltages=lambda p, t: (0.0, 0.0), duration_s=1.0,
+            initial_velocity=(1.0, 0.0), actuation=False, settings=MujocoSettings(rolling="condim6"))
+    assert r["N1_N"][r["t_s"] > 0.1].std() > 0.1 * p.Ns
+
+
+@pytest.mark.slow
+def test_logging_costs_less_than_half(p):
+    """Logging at 500 Hz must not slow the run by more than a factor 1.5 (best of 3)."""
+    best = {False: np.inf, True: np.inf}
+    for _ in range(3):
+        for rec in (False, True):
+            res = run(p, straight_line(), voltages=lambda p, t: (p.U0, p.U0), duration_s=3.0, record=rec)
+            best[rec] = min(best[rec], res.extra["mujoco"]["wall_s"])
+    assert best[True] < 1.5 * best[False]
+
+
+@pytest.mark.slow
+def test_timestep_convergence(p):
+    """Halving the timestep changes the straight run's speed by far less than its tolerance."""
+    ends = {}
+    for dt in (5e-4, 2.5e-4):
+        r = run_scenario(p, SCENARIOS["straight"], settings=MujocoSettings(timestep=dt))
+        ends[dt] = (r["V_m_s"][-1], r["N1_N"][-1])
+    assert abs(ends[5e-4][0] - ends[2.5e-4][0]) < 1e-3 * ends[2.5e-4][0]
+    assert abs(ends[5e-4][1] - ends[2.5e-4][1]) < 1e-4 * p.Ns
