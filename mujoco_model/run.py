@@ -137,6 +137,12 @@ class Simulation:
         d.ctrl[1] = U2
         if self.s.rolling == "frictionloss":
             m.dof_frictionloss[self.ix.wheel_dof] = self.p.delta * np.maximum(self.normal_forces(), 0.0)
+            if self.s.rolling_reaction == "floor":
+                # the hinge's friction-loss torque tau_k acts on the wheel and, as reaction, -tau_k
+                # on the chassis; the floor couple of rolling resistance has its reaction in the
+                # floor, so give the chassis +tau_k back (tau_k of the last step, about y1)
+                tau = self.rolling_torques()
+                d.xfrc_applied[self._chassis, 3:6] = (tau[0] + tau[1]) * d.xmat[self._chassis][[1, 4, 7]]
         t_start = self.t
         mujoco.mj_step(m, d, self.nstep)
         self.steps += self.nstep
@@ -424,15 +430,27 @@ def _columns(p: Params, sim: Simulation, path: Path, raw: np.ndarray, readings, 
         cols[f"lifted{k + 1}"] = lifted.astype(float)
         events += [Event(float(x), "liftoff", f"{wheel_txt[k]}: N < {s.lift_off_frac * p.Ns:.3g} N") for x in ons]
         events += [Event(float(x), "touchdown", f"{wheel_txt[k]}: N > {s.lift_on_frac * p.Ns:.3g} N") for x in offs]
-        slip_any = np.zeros(len(t), bool)
-        for direction, v in (("longitudinal", vlong[k]), ("lateral", vlat[k])):
-            on = (np.abs(v) > s.slip_on_m_s) & ~lifted
-            off = (np.abs(v) < s.slip_off_m_s) | lifted
-            state, ons, _ = _debounce(t, on, off, s.slip_min_s)
-            slip_any |= state
-            events += [Event(float(x), "slip_onset",
-                             f"{direction}, {wheel_txt[k]}: |slip speed| > {s.slip_on_m_s:g} m/s") for x in ons]
-        cols[f"slip{k + 1}"] = slip_any.astype(float)
+        # slip: the contact force is on the friction cone's boundary (utilisation 1: MuJoCo's
+        # elliptic cone saturates exactly when the contact slides) or the contact point moves
+        # faster than soft-contact creep can explain; the direction is the larger slip component
+        speed = np.hypot(vlong[k], vlat[k])
+        u = np.nan_to_num(util[k])
+        on = ((u >= s.slip_util) | (speed > s.slip_on_m_s)) & ~lifted
+        off = ((u < s.slip_util - 0.01) & (speed < s.slip_off_m_s)) | lifted
+        state, ons, _ = _debounce(t, on, off, s.slip_min_s)
+        cols[f"slip{k + 1}"] = state.astype(float)
+        for x in ons:
+            i0 = int(np.searchsorted(t, x))
+            i1 = max(i0 + 1, int(np.searchsorted(t, x + s.slip_min_s)) + 1)
+            lat, lon = np.abs(vlat[k][i0:i1]).mean(), np.abs(vlong[k][i0:i1]).mean()
+            if max(lat, lon) > s.slip_on_m_s:  # clearly sliding: the way it slides
+                direction = "lateral" if lat >= lon else "longitudinal"
+            else:  # at the cone's edge but still creeping: the force component that saturates it
+                direction = ("lateral" if np.abs(Fy[k][i0:i1]).mean() >= np.abs(Fx[k][i0:i1]).mean()
+                             else "longitudinal")
+            events.append(Event(float(x), "slip_onset",
+                                f"{direction}, {wheel_txt[k]}: utilisation {u[i0]:.3f}, slip speed "
+                                f"{lon:.3g} m/s longitudinal, {lat:.3g} m/s lateral"))
     cols["ncontact1"], cols["ncontact2"] = contact(0)[0], contact(1)[0]  # MuJoCo contacts per wheel
     cols["z_A_m"] = qpos[:, 2]
     # lateral (y1) acceleration of C1, horizontal body frame

@@ -13,6 +13,7 @@ from diffdrive.errors import UserError
 
 WHEEL_GEOMS = ("sphere", "ellipsoid", "cylinder")
 ROLLING_MODES = ("frictionloss", "condim6", "none")
+ROLLING_REACTIONS = ("floor", "chassis")
 # no "rk4": it integrates the dcmotor current non-exactly and diverges for timestep > L/R
 INTEGRATORS = ("implicitfast", "implicit", "euler")
 CONES = ("elliptic", "pyramidal")
@@ -37,12 +38,18 @@ class MujocoSettings:
     rolling                 rolling resistance: "frictionloss" (default; joint dry friction set to
                             delta*N_k from the measured normal force at every control tick),
                             "condim6" (MuJoCo's rolling friction in the contact cone), "none"
+    rolling_reaction        where the friction-loss torque's reaction goes: "floor" (default; the
+                            chassis is given it back, so rolling resistance is a couple from the
+                            floor on the wheel, as a normal force shifted by delta) or "chassis"
+                            (a bearing-like internal torque between chassis and wheel)
     settle_s (s)            settling time before t = 0 (robot placed, soft contacts find equilibrium)
     lift_off_frac           a wheel is lifted when N_k < lift_off_frac * Ns ...
     lift_on_frac            ... and touches down again when N_k > lift_on_frac * Ns (hysteresis)
     lift_min_s (s)          a lift-off/touchdown must persist this long to count (no one-step events)
-    slip_on_m_s (m/s)       slip when a contact point's slip speed exceeds this ...
-    slip_off_m_s (m/s)      ... and ends when it falls below this (hysteresis)
+    slip_util               slip when a wheel's friction utilisation reaches this (on the cone) ...
+    slip_on_m_s (m/s)       ... or its contact point's slip speed exceeds this ...
+    slip_off_m_s (m/s)      ... and ends when the speed falls below this and the utilisation below
+                            slip_util - 0.01 (hysteresis)
     slip_min_s (s)          a slip state must persist this long to count
     max_speed               exploding-state guard: |qvel| above this (SI) fails the run
     ======================  ==========================================================================
@@ -61,10 +68,12 @@ class MujocoSettings:
     wheel_width: float = 0.03
     caster_radius: float = 0.02
     rolling: str = "frictionloss"
+    rolling_reaction: str = "floor"
     settle_s: float = 0.5
     lift_off_frac: float = 0.01
     lift_on_frac: float = 0.05
     lift_min_s: float = 0.005
+    slip_util: float = 0.995
     slip_on_m_s: float = 0.02
     slip_off_m_s: float = 0.01
     slip_min_s: float = 0.01
@@ -72,6 +81,7 @@ class MujocoSettings:
 
     def __post_init__(self) -> None:
         for name, options in (("wheel_geom", WHEEL_GEOMS), ("rolling", ROLLING_MODES),
+                              ("rolling_reaction", ROLLING_REACTIONS),
                               ("integrator", INTEGRATORS), ("cone", CONES)):
             if getattr(self, name) not in options:
                 raise UserError(f"mujoco setting {name} = {getattr(self, name)!r}: one of {', '.join(options)}")

@@ -157,26 +157,37 @@ def test_debounce_needs_minimum_duration():
 
 
 def test_slip_onset_on_a_slippery_floor(p):
-    """f = 0.05 cannot carry the turn's lateral acceleration: both wheels slip sideways."""
-    r = run(p.replace(f=0.05), straight_line(), voltages=lambda p, t: (2.6, -1.2), duration_s=0.5,
-            initial_velocity=(0.5, 1.0))
+    """f = 0.05, motors disconnected, rolling into a turn (V = 1 m/s, Omega = 1 rad/s): the
+    centripetal demand M V Omega exceeds f (N1 + N2), both wheels slip sideways at once."""
+    r = run(p.replace(f=0.05), straight_line(), voltages=lambda p, t: (0.0, 0.0), duration_s=0.1,
+            initial_velocity=(1.0, 1.0), actuation=False)
+    first = r.events_of("slip_onset")[:2]
+    assert sorted(e.detail[:24] for e in first) == ["lateral, wheel 1 (right)", "lateral, wheel 2 (left):"]
+    assert first[0].t_s < 0.03
+    assert r["slip1"].max() == 1.0 and r["slip2"].max() == 1.0
+
+
+def test_slip_onset_longitudinal_when_wheels_spin(p):
+    r = run(p.replace(f=0.05), straight_line(), voltages=lambda p, t: (6.0, 6.0), duration_s=0.05)
     details = [e.detail for e in r.events_of("slip_onset")]
-    assert any(d.startswith("lateral, wheel 1") for d in details)
-    assert any(d.startswith("lateral, wheel 2") for d in details)
-    assert r["slip1"].max() == 1.0
+    assert details and all(d.startswith("longitudinal") for d in details)
 
 
-def test_liftoff_of_the_inner_wheel(p):
-    """h = 0.375 m and f = 2 (no slip first): a growing voltage difference lifts the inner wheel
-    (wheel 2, turning left) before anything slips."""
-    r = run(p.replace(h=0.375, f=2.0), straight_line(), voltages=lambda p, t: (6 + 3 * t, 6 - 3 * t),
-            duration_s=3.9, initial_velocity=(2.0, 0.0))
+def test_liftoff_and_rollover_of_the_inner_wheel(p):
+    """h = 0.375 m, f = 2, C1 close to the axle (a = 0.05 m): a growing voltage difference first
+    brings the lightly loaded, braked inner wheel (wheel 2, turning left) to its friction limit,
+    then lifts it, and the robot rolls over the outer wheel."""
+    q = p.replace(h=0.375, f=2.0, a=0.05)
+    r = run(q, straight_line(), voltages=lambda p, t: (6 + 2 * t, 6 - 2 * t), duration_s=4.5,
+            initial_velocity=(2.0, 0.0))
     lifts = r.events_of("liftoff")
     assert lifts and lifts[0].detail.startswith("wheel 2")
-    assert not r.events_of("slip_onset")
+    slips = r.events_of("slip_onset")
+    assert slips and "wheel 2" in slips[0].detail and slips[0].t_s < lifts[0].t_s
     k = int(np.searchsorted(r["t_s"], lifts[0].t_s))
-    assert r["lifted2"][k + 5] == 1.0 and r["N1_N"][k + 5] > p.M * p.g * p.a1 / (p.a + p.a1) * 0.9
-    assert r["lifted2"][: k - 1].max() == 0.0
+    assert r["lifted2"][: k - 1].max() == 0.0 and r["lifted2"][k + 5] == 1.0
+    assert r["roll_rad"][-1] > 0.1  # rolling over the right (outer) wheel
+    assert np.abs(r["roll_rad"][: k - 1]).max() < 1e-3
 
 
 @pytest.mark.slow
