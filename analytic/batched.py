@@ -139,6 +139,7 @@ def _modes(p, V, Om, i1, i2):
     """Wheel modes per item: the sign of each wheel's speed, or 0 (at rest) / breakaway at rest."""
     w = np.stack([V + p.l * Om, V - p.l * Om])
     s = np.where(np.abs(w) > dynamics.REST_SPEED, np.sign(w), 0.0)
+    s = np.where((s == 0) & (p.delta == 0), 1.0, s)  # nothing holds a wheel without rolling friction
     for _ in range(2):
         if not np.any(s == 0):
             break

@@ -80,6 +80,9 @@ def choose_modes(p: Params, V, Omega, i1, i2, hint=(0.0, 0.0)):
     """
     w = np.array([V + p.l * Omega, V - p.l * Omega])
     s = np.where(np.abs(w) > REST_SPEED, np.sign(w), 0.0)
+    if p.delta == 0:  # no rolling friction holds a wheel: "rolling" with either sign is the same
+        s = np.where(s == 0, [hint[0] or 1.0, hint[1] or 1.0], s)
+        return float(s[0]), float(s[1])
     at_rest = [k for k in (0, 1) if s[k] == 0]
     for _ in range(4):
         sol = solve(p, V, Omega, i1, i2, s[0], s[1])

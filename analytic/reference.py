@@ -84,12 +84,10 @@ def simulate(p: Params, scenario: Scenario, duration_s: float | None = None,
             hint[k] = -modes[k]
             new = _modes_at(p, scenario, t, y, last_sign, tuple(hint))
         else:  # "wheel_breaks_free": the reaction reached delta N_k, the wheel starts rolling
-            inst = dynamics.solve(p, y[IV], y[IOM], y[model.II1], y[model.II2], *modes)
-            Mfr = (inst.Mfr1, inst.Mfr2)[k]
-            new = list(modes)
-            new[k] = -float(np.sign(Mfr))
-            new = tuple(new)
-        events.append(Event(t, "wheel_mode", f"wheel {k + 1}: {_mode_name(modes[k])} -> {_mode_name(new[k])}"))
+            new = _break_free(p, y, modes, k)
+        for j in (0, 1):
+            if new[j] != modes[j]:
+                events.append(Event(t, "wheel_mode", f"wheel {j + 1}: {_mode_name(modes[j])} -> {_mode_name(new[j])}"))
         modes = new
     else:
         raise UserError(f"reference integrator: more than {st.max_segments} mode switches by t = {t:.6f} s "
@@ -110,6 +108,21 @@ def _mode_name(s: float) -> str:
 def _modes_at(p, scenario, t, y, last_sign, hint):
     # the currents do not jump, so the modes follow from the state as it is
     return dynamics.choose_modes(p, y[IV], y[IOM], y[model.II1], y[model.II2], hint)
+
+
+# a resting wheel whose reaction is this close to its threshold when the other wheel breaks free
+# breaks free with it (the two events are simultaneous, e.g. a symmetric start)
+SIMULTANEOUS = 1e-6
+
+
+def _break_free(p: Params, y: np.ndarray, modes, k: int) -> tuple:
+    inst = dynamics.solve(p, y[IV], y[IOM], y[model.II1], y[model.II2], *modes)
+    Mfr, N = (inst.Mfr1, inst.Mfr2), (inst.N1, inst.N2)
+    new = list(modes)
+    for j in (0, 1):
+        if j == k or (modes[j] == 0 and abs(Mfr[j]) >= (1 - SIMULTANEOUS) * eq.stick_threshold(p, N[j])):
+            new[j] = -float(np.sign(Mfr[j]))
+    return tuple(new)
 
 
 def _zero_wheel_speed(p: Params, y: np.ndarray, k: int) -> None:
@@ -151,7 +164,9 @@ def _segment(p, scenario, t0, t_end, y0, modes, last_sign, st):
 
     for k, s in enumerate(modes):
         sig = eq.SIGMA[k]
-        if s != 0:
+        if p.delta == 0:  # no rolling friction: the wheel's mode has no effect, nothing to switch
+            pass
+        elif s != 0:
             ev(lambda t, y, s=s, sig=sig: s * (y[IV] + sig * p.l * y[IOM]), -1, True, ("wheel_stops", k))
         else:
             def breaks(t, y, k=k):

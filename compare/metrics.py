@@ -72,8 +72,21 @@ def trajectory_metrics(a: RunResult, b: RunResult) -> dict:
         "C5_deviation_max_m": float(np.max(np.hypot(dx, dy))),
         "C5_deviation_rms_m": float(np.sqrt(np.mean(dx**2 + dy**2))),
         "mean_abs_Delta_m": [mean_abs_delta(a), mean_abs_delta(b)],
-        "traversal_time_s": [float(a.t[-1]), float(b.t[-1])],
+        "traversal_time_s": [traversal_time(a, a["x_m"][-1]), traversal_time(b, b["x_m"][-1])],
     }
+
+
+def traversal_time(res: RunResult, x_stop: float) -> float:
+    """When A's x reached `x_stop`, s, interpolated between the last two logged rows (MuJoCo stops
+    at the first control tick past x_stop; the analytic run ends on the located event)."""
+    x, t = res["x_m"], res["t_s"]
+    reached = x >= x_stop - 1e-9  # the located event lands on x_stop to rounding
+    if not reached[-1]:
+        return float("nan")
+    j = int(np.argmax(reached))
+    if j == 0:
+        return float(t[0])
+    return float(t[j - 1] + (x_stop - x[j - 1]) / (x[j] - x[j - 1]) * (t[j] - t[j - 1]))
 
 
 def mean_abs_delta(res: RunResult) -> float:

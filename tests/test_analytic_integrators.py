@@ -156,3 +156,13 @@ def test_reversing_wheel_switches_mode(paper):
     assert "wheel 2: rolling forward -> rolling backward" in modes
     assert "wheel 1: rolling forward -> rolling backward" in modes
     assert r["phi1dot_rad_s"][-1] < 0 and r["phi2dot_rad_s"][-1] < 0
+
+
+@pytest.mark.parametrize("delta", [0.0, 0.0075])
+def test_symmetric_start_releases_both_wheels_together(paper, delta):
+    """Both wheels reach their stick threshold at the same instant: no spurious pivot about one."""
+    r = simulate(paper.replace(delta=delta, U0=6.0), get("straight"), duration_s=1.0)
+    switches = r.events_of("wheel_mode")
+    assert len(switches) == (0 if delta == 0 else 2)
+    assert len({e.t_s for e in switches}) <= 1
+    assert np.max(np.abs(r["Omega_rad_s"])) < 1e-12
