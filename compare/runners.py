@@ -5,12 +5,11 @@ from __future__ import annotations
 import math
 
 from analytic.extended import steady_onsets
+from compare.ramp import Ramp, ramp_rate, ramp_scenario
 from diffdrive.errors import UserError
 from diffdrive.params import Params
 from diffdrive.results import RunResult
 from diffdrive.scenarios import Scenario, get
-
-from compare.ramp import Ramp, ramp_rate, ramp_scenario
 
 ANALYTIC_MODELS = {"analytic": "as_printed", "analytic-consistent": "consistent"}
 
