@@ -54,6 +54,7 @@ VARIANTS: list[tuple[str, dict]] = [
     ("wheel ellipsoid", {"wheel_geom": "ellipsoid"}),
     ("wheel cylinder", {"wheel_geom": "cylinder"}),
     ("rolling condim6", {"rolling": "condim6"}),
+    ("rolling reaction on chassis", {"rolling_reaction": "chassis"}),
 ]
 
 
@@ -155,7 +156,14 @@ def study(p: Params | None = None) -> dict:
     t0 = time.perf_counter()
     sc = run_scenario(p, SCENARIOS["s-curve"])
     s_curve_wall = time.perf_counter() - t0
-    return {"rows": rows, "logging": logging_overhead(p), "s_curve_wall_s": s_curve_wall,
+    sc_stats = {"max_abs_roll_rad": float(np.abs(sc["roll_rad"]).max()),
+                "max_util": float(np.nanmax(np.r_[sc["util1"], sc["util2"]])),
+                "max_slip_margin": float(np.nanmax(sc["slip_margin_eq8"])),
+                "N_range": (float(min(sc["N1_N"].min(), sc["N2_N"].min())),
+                            float(max(sc["N1_N"].max(), sc["N2_N"].max()))),
+                "max_abs_vslip_lat": float(np.abs(np.r_[sc["vslip_lat1_m_s"], sc["vslip_lat2_m_s"]]).max()),
+                "events": [e.kind for e in sc.events]}
+    return {"rows": rows, "logging": logging_overhead(p), "s_curve_wall_s": s_curve_wall, "s_curve": sc_stats,
             "measurements": measurements_markdown(measurements(p)),
             "s_curve_sim_s": float(sc["t_s"][-1]), "settings": MujocoSettings().to_dict()}
 
@@ -225,15 +233,33 @@ def measurements(p: Params | None = None) -> dict:
         chat[label] = (_detrended_std(t[w_roll], rr["N2_N"][w_roll]), _detrended_std(t[w_slide], rr["N2_N"][w_slide]),
                        float(np.mean(rr["vslip_long2_m_s"][w_slide])))
     out["sliding_chatter"] = chat
-    # lift-off: h = 0.375 m, f = 2 (no slip first), the same ramp
-    rl = run(p.replace(h=0.375, f=2.0), straight_line(), voltages=ramp, duration_s=4.0,
-             initial_velocity=(2.0, 0.0))
+    # lift-off and roll-over: h = 0.375 m, f = 2, a = 0.05 m, U = 6 +- 2t V
+    rl = run(p.replace(h=0.375, f=2.0, a=0.05), straight_line(), voltages=lambda p, t: (6 + 2 * t, 6 - 2 * t),
+             duration_s=4.5, initial_velocity=(2.0, 0.0))
     lo = rl.events_of("liftoff")
     slips = rl.events_of("slip_onset")
     if lo:
         k = int(np.searchsorted(rl["t_s"], lo[0].t_s))
         out["liftoff"] = (lo[0].t_s, lo[0].detail, float(rl["ay_C1_m_s2"][max(k - 5, 0)]),
-                          slips[0].t_s if slips else None)
+                          (slips[0].t_s, slips[0].detail) if slips else None, float(rl["roll_rad"][-1]))
+    # wheels spinning on a slippery floor (f = 0.05, U1 = U2 = 6 V): sliding lifts the contact
+    spin = {}
+    for label, s in (("default", MujocoSettings()), ("timestep 1e-4", MujocoSettings(timestep=1e-4)),
+                     ("pyramidal", MujocoSettings(cone="pyramidal")),
+                     ("solref 0.02", MujocoSettings(solref=(0.02, 1)))):
+        rs_ = run(p.replace(f=0.05), straight_line(), voltages=lambda p, t: (6.0, 6.0), duration_s=0.5, settings=s)
+        w = rs_["t_s"] > 0.1
+        spin[label] = (float(np.mean(rs_["N1_N"][w] < 0.01)), float(rs_["N1_N"][w].max()),
+                       float(np.mean(rs_["vslip_long1_m_s"][w])))
+    out["spin"] = spin
+    # where the rolling-resistance reaction goes: coasting loads
+    react = {}
+    for rr in ("floor", "chassis"):
+        rc = run(p, straight_line(), voltages=lambda p, t: (0.0, 0.0), duration_s=1.0, initial_velocity=(1.0, 0.0),
+                 actuation=False, settings=MujocoSettings(rolling_reaction=rr))
+        w = rc["t_s"] > 0.1
+        react[rr] = (float(rc["N1_N"][w].mean()), float(rc["Ncaster_N"][w].mean()))
+    out["reaction"] = react
     return out
 
 
@@ -270,10 +296,17 @@ def measurements_markdown(ms: dict) -> list[str]:
         + ".",
     ]
     if "liftoff" in ms:
-        t, detail, ay, slip_t = ms["liftoff"]
-        lines.append(f"* lift-off (h = 0.375 m, f = 2, same ramp): first `liftoff` at t = {t:.3f} s ({detail}), "
-                     f"lateral acceleration of C1 just before: {ay:.3f} m/s^2; first slip_onset: "
-                     f"{'none' if slip_t is None else f'{slip_t:.3f} s'}.")
+        t, detail, ay, slip, roll_end = ms["liftoff"]
+        slip_txt = "none" if slip is None else f"t = {slip[0]:.3f} s ({slip[1]})"
+        lines.append(f"* lift-off (h = 0.375 m, f = 2, a = 0.05 m, U = 6 +- 2t V from 2 m/s): first slip_onset "
+                     f"{slip_txt}; first `liftoff` at t = {t:.3f} s ({detail}), lateral acceleration of C1 10 ms "
+                     f"before: {ay:.3f} m/s^2; roll at 4.5 s: {roll_end:.3f} rad (rolling over).")
+    lines.append("* wheels spinning on a slippery floor (f = 0.05, U1 = U2 = 6 V, t = 0.1..0.5 s): fraction of "
+                 "samples with N1 = 0, largest N1, mean longitudinal slip speed: "
+                 + "; ".join(f"{k}: {z:.2f}, {mx:.4g} N, {v:.3g} m/s" for k, (z, mx, v) in ms["spin"].items()) + ".")
+    lines.append("* coasting from 1 m/s, mean N1 and caster load by where the rolling-resistance reaction goes: "
+                 + "; ".join(f"{k}: {a:.4f} N, {b:.4f} N" for k, (a, b) in ms["reaction"].items())
+                 + f" (statics: {Params().Ns:.4f} N, {Params().N_caster_static:.4f} N).")
     return lines
 
 
@@ -338,7 +371,11 @@ def markdown(res: dict) -> str:
         *(f"| {k} | {a:.3f} | {b:.3f} | {c:.2f} |" for k, (a, b, c) in res["logging"].items()),
         "",
         f"The paper's s-curve run ({res['s_curve_sim_s']:.2f} s simulated) takes {res['s_curve_wall_s']:.2f} s "
-        "of wall time with the defaults.",
+        "of wall time with the defaults. In it: max |roll| "
+        f"{res['s_curve']['max_abs_roll_rad']:.2e} rad, max friction utilisation {res['s_curve']['max_util']:.3f}, "
+        f"max slip_margin_eq8 {res['s_curve']['max_slip_margin']:.3f}, wheel loads "
+        f"{res['s_curve']['N_range'][0]:.3f}..{res['s_curve']['N_range'][1]:.3f} N, max lateral creep "
+        f"{res['s_curve']['max_abs_vslip_lat']:.2e} m/s, events: {', '.join(res['s_curve']['events'])}.",
         "",
         "## Reading the table",
         "",
