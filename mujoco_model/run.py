@@ -117,6 +117,9 @@ class Simulation:
         self.t0 = 0.0
         self.steps = 0
         self.settling = False
+        self._last_N = np.zeros(2)
+        self._last_tau = np.zeros(2)
+        self._last_axle = np.array([0.0, 1.0, 0.0])
         if settle:
             self.settle()
 
@@ -136,17 +139,23 @@ class Simulation:
         d.ctrl[0] = U1
         d.ctrl[1] = U2
         if self.s.rolling == "frictionloss":
-            m.dof_frictionloss[self.ix.wheel_dof] = self.p.delta * np.maximum(self.normal_forces(), 0.0)
+            # N_k and tau_k as computed inside the last step (saved below, so that a log row's
+            # extra mj_forward does not change the trajectory)
+            m.dof_frictionloss[self.ix.wheel_dof] = self.p.delta * np.maximum(self._last_N, 0.0)
             if self.s.rolling_reaction == "floor":
                 # the hinge's friction-loss torque tau_k acts on the wheel and, as reaction, -tau_k
                 # on the chassis; the floor couple of rolling resistance has its reaction in the
                 # floor, so give the chassis +tau_k back (tau_k of the last step, about y1)
-                tau = self.rolling_torques()
-                d.xfrc_applied[self._chassis, 3:6] = (tau[0] + tau[1]) * d.xmat[self._chassis][[1, 4, 7]]
+                tau = self._last_tau
+                d.xfrc_applied[self._chassis, 3:6] = (tau[0] + tau[1]) * self._last_axle
         t_start = self.t
         mujoco.mj_step(m, d, self.nstep)
         self.steps += self.nstep
         self.check(t_start)
+        if self.s.rolling == "frictionloss":
+            self._last_N = self.normal_forces()
+            self._last_tau = self.rolling_torques()
+            self._last_axle = d.xmat[self._chassis][[1, 4, 7]]
 
     def check(self, t_start: float | None = None) -> None:
         """Raise UserError on any MuJoCo warning, NaN or exploding state (MuJoCo resets the data
@@ -197,6 +206,9 @@ class Simulation:
         d.act[:] = 0.0
         d.qacc_warmstart[:] = 0.0
         mujoco.mj_forward(self.m, d)
+        self._last_N = self.normal_forces()
+        self._last_tau = np.zeros(2)
+        self._last_axle = d.xmat[self._chassis][[1, 4, 7]]
         self.t0 = d.time
         self.steps = 0
 
@@ -228,7 +240,9 @@ class Simulation:
         """One raw log row: t, qpos, qvel, act, ctrl, sensordata, rolling torques (after mj_forward:
         forces consistent with the state), written into `out` if given."""
         d, m = self.d, self.m
+        warm = d.qacc_warmstart.copy()
         mujoco.mj_forward(m, d)
+        d.qacc_warmstart[:] = warm  # the next step starts exactly as without this row
         row = np.empty(self._nraw) if out is None else out
         i = 1 + m.nq
         row[0] = self.t

@@ -218,3 +218,12 @@ def test_timestep_convergence(p):
         ends[dt] = (r["V_m_s"][-1], r["N1_N"][-1])
     assert abs(ends[5e-4][0] - ends[2.5e-4][0]) < 1e-3 * ends[2.5e-4][0]
     assert abs(ends[5e-4][1] - ends[2.5e-4][1]) < 1e-4 * p.Ns
+
+
+def test_logging_does_not_change_the_trajectory(p):
+    """A log row's mj_forward leaves the simulation as it was: 500 Hz and 100 Hz logs agree."""
+    fast = run(p, straight_line(), voltages=lambda p, t: (3.0, 2.0), duration_s=0.5, log_rate_hz=500.0)
+    slow = run(p, straight_line(), voltages=lambda p, t: (3.0, 2.0), duration_s=0.5, log_rate_hz=100.0)
+    np.testing.assert_allclose(fast["t_s"][::5], slow["t_s"], atol=1e-12)
+    for c in ("x_m", "y_m", "psi_rad", "N1_N", "i1_A"):
+        np.testing.assert_array_equal(fast[c][::5], slow[c])
