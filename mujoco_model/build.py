@@ -217,6 +217,17 @@ def build_spec(p: Params, path: Path | None = None, settings: MujocoSettings | N
             act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
             act.ctrlrange = [-p.U_max, p.U_max]
 
+    if s.rolling == "frictionloss" and s.rolling_reaction == "floor":
+        # the reaction of the rolling-resistance hinge torques, given back to the chassis as a
+        # torque about its own y1 axis (site transmission at A); control = tau1 + tau2 (N m)
+        react = spec.add_actuator()
+        react.name = "rolling_reaction"
+        react.trntype = mujoco.mjtTrn.mjTRN_SITE
+        react.target = "A"
+        react.set_to_motor()
+        react.gear = [0, 0, 0, 0, 1, 0]
+        react.group = 5
+
     for sname, geom2 in zip(SENSOR_NAMES, [n + "_collision" for n in WHEEL_NAMES] + ["caster"], strict=True):
         sen = spec.add_sensor()
         sen.name = sname

@@ -109,7 +109,7 @@ def step_rate(p: Params, s: MujocoSettings, n: int = 4000, repeats: int = 3) -> 
     """Best of `repeats` timings of ``mj_step`` alone in the turning state (steps per second)."""
     sim = Simulation(p, straight_line(), s)
     sim.place(sim.start, *TURN_START)
-    sim.d.ctrl[:] = TURN_U
+    sim.d.ctrl[:2] = TURN_U
     best = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -214,7 +214,7 @@ def measurements(p: Params | None = None) -> dict:
             spec.joint(name).armature = 1e12
         m = spec.compile()
         d = mujoco.MjData(m)
-        d.ctrl[:] = 2.0
+        d.ctrl[:2] = 2.0
         err = 0.0
         for _ in range(int(round(0.002 / dt))):
             mujoco.mj_step(m, d)

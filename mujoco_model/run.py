@@ -119,7 +119,6 @@ class Simulation:
         self.settling = False
         self._last_N = np.zeros(2)
         self._last_tau = np.zeros(2)
-        self._last_axle = np.array([0.0, 1.0, 0.0])
         if settle:
             self.settle()
 
@@ -145,9 +144,9 @@ class Simulation:
             if self.s.rolling_reaction == "floor":
                 # the hinge's friction-loss torque tau_k acts on the wheel and, as reaction, -tau_k
                 # on the chassis; the floor couple of rolling resistance has its reaction in the
-                # floor, so give the chassis +tau_k back (tau_k of the last step, about y1)
-                tau = self._last_tau
-                d.xfrc_applied[self._chassis, 3:6] = (tau[0] + tau[1]) * self._last_axle
+                # floor, so give the chassis +tau_k back (tau_k of the last step)
+                # (through the actuator "rolling_reaction": a torque about the chassis' own y1)
+                d.ctrl[2] = self._last_tau[0] + self._last_tau[1]
         t_start = self.t
         mujoco.mj_step(m, d, self.nstep)
         self.steps += self.nstep
@@ -155,7 +154,6 @@ class Simulation:
         if self.s.rolling == "frictionloss":
             self._last_N = self.normal_forces()
             self._last_tau = self.rolling_torques()
-            self._last_axle = d.xmat[self._chassis][[1, 4, 7]]
 
     def check(self, t_start: float | None = None) -> None:
         """Raise UserError on any MuJoCo warning, NaN or exploding state (MuJoCo resets the data
@@ -208,7 +206,6 @@ class Simulation:
         mujoco.mj_forward(self.m, d)
         self._last_N = self.normal_forces()
         self._last_tau = np.zeros(2)
-        self._last_axle = d.xmat[self._chassis][[1, 4, 7]]
         self.t0 = d.time
         self.steps = 0
 
@@ -281,8 +278,8 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     every = max(1, int(round(p.control_rate / log_rate_hz)))
     wall0 = _time.perf_counter()
     sim = Simulation(p, path, s, start)
-    if not actuation:
-        sim.m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+    if not actuation:  # motors disconnected: no transmission, so neither torque nor back-EMF
+        sim.m.actuator_gear[:2, 0] = 0.0
     if initial_velocity != (0.0, 0.0):
         sim.place(sim.start, *initial_velocity)
     wall_settled = _time.perf_counter()

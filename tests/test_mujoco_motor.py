@@ -40,7 +40,7 @@ def test_locked_wheel_voltage_step(p, timestep):
     m = spec.compile()
     d = mujoco.MjData(m)
     U = np.array([2.0, -1.5])
-    d.ctrl[:] = U
+    d.ctrl[:2] = U
     ts, errs = [], []
     for _ in range(int(round(0.002 / timestep))):
         mujoco.mj_step(m, d)
@@ -60,7 +60,7 @@ def test_free_spinup_in_air(p):
     m = spec.compile()
     d = mujoco.MjData(m)
     U = np.array([3.2, -2.0])
-    d.ctrl[:] = U
+    d.ctrl[:2] = U
     K = p.n * p.c
     A = np.array([[0, K / p.Jy, 0], [-K / p.L, -p.R / p.L, 0], [0, 0, 0]])
     for t_check in (0.1, 0.4, 1.2):
