@@ -292,7 +292,7 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     reached = x_stop is None
     d = sim.d
     for k in range(n_ticks + 1):
-        t = sim.t
+        t = k * sim.dt_tick  # exact tick times for the inputs (voltage steps land on their tick)
         if x_stop is not None and d.qpos[0] >= x_stop:
             end_detail = f"x of A = {d.qpos[0]:.4f} m >= x_stop = {x_stop:g} m"
             reached = True
@@ -350,13 +350,19 @@ def _reading_row(p: Params, path: Path, d: mujoco.MjData, last_sign: float) -> t
 
 def run_scenario(p: Params, scenario: Scenario, duration_s: float | None = None,
                  settings: MujocoSettings | None = None, log_rate_hz: float = 500.0) -> RunResult:
-    """Run one of ``diffdrive.scenarios.SCENARIOS`` (or any `Scenario`) on the MuJoCo model."""
+    """Run one of ``diffdrive.scenarios.SCENARIOS`` (or any `Scenario`) on the MuJoCo model.
+
+    Uses the scenario's path, open-loop voltages (or the closed loop), start pose, rolling start
+    (``initial_velocity``), duration and ``x_stop``. Its ``breaks`` (voltage jumps) need no
+    special treatment: inputs are sampled at the control ticks, and a jump at a tick time takes
+    effect at that tick."""
     if not isinstance(scenario, Scenario):
         raise UserError(f"run_scenario needs a Scenario, got {type(scenario).__name__}")
     return run(p, scenario.path, voltages=scenario.open_loop,
                duration_s=scenario.duration_s if duration_s is None else duration_s,
                x_stop=scenario.x_stop, start=scenario.start, settings=settings,
-               log_rate_hz=log_rate_hz, name=scenario.name)
+               log_rate_hz=log_rate_hz, name=scenario.name,
+               initial_velocity=tuple(getattr(scenario, "initial_velocity", (0.0, 0.0))))
 
 
 # ---- turning raw rows into columns and events ------------------------------------------------

@@ -101,6 +101,22 @@ def test_coasting_deceleration(p):
     assert r["N1_N"][sel].std() < 1e-6 * p.Ns
 
 
+@pytest.mark.parametrize("name", [n for n, sc in SCENARIOS.items() if sc.x_stop is None])
+def test_every_scenario_runs(p, name):
+    """Every registered scenario without x_stop, generically (x_stop: test_s_curve_to_x_stop)."""
+    sc = SCENARIOS[name]
+    r = run_scenario(p, sc)
+    assert r.scenario == name and r.model == "mujoco"
+    assert r["t_s"][-1] == pytest.approx(sc.duration_s)
+    assert r.events[-1].kind == "end"
+    np.testing.assert_allclose(r["V_m_s"][0], getattr(sc, "initial_velocity", (0.0, 0.0))[0], atol=1e-9)
+    t = r["t_s"]
+    for tb in getattr(sc, "breaks", ()):  # a voltage jump takes effect at its tick
+        i = int(np.searchsorted(t, tb - 1e-9))
+        U = np.array([sc.open_loop(p, tk) for tk in (t[i - 1], t[i])])
+        np.testing.assert_allclose(r["U1_V"][i - 1:i + 1], U[:, 0])
+
+
 def test_static_scenario(p):
     r = run_scenario(p, SCENARIOS["static"], duration_s=0.5)
     np.testing.assert_allclose(r["N1_N"], p.Ns, rtol=1e-3)
