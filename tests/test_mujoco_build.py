@@ -167,3 +167,21 @@ def test_export_xml_roundtrip(p, tmp_path):
     np.testing.assert_allclose(m.body_mass, ref.body_mass)
     np.testing.assert_allclose(m.body_pos, ref.body_pos)
     np.testing.assert_allclose(m.actuator_gainprm, ref.actuator_gainprm)
+
+
+def test_independent_of_the_analytic_model():
+    """The reference must not use the analytic package (nor import it indirectly here)."""
+    import ast
+    from pathlib import Path
+
+    pkg = Path(build.__file__).parent
+    for src in pkg.glob("*.py"):
+        tree = ast.parse(src.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                names = [node.module or ""]
+            else:
+                continue
+            assert not any(n == "analytic" or n.startswith("analytic.") for n in names), (src.name, names)

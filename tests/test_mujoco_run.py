@@ -21,6 +21,18 @@ from mujoco_model.settings import MujocoSettings
 COAST_RTOL = 1e-3
 # contact creep in straight rolling: a few micrometres per second (soft contacts never stick)
 CREEP_STRAIGHT_MAX = 1e-4  # m/s
+# a straight run stays straight: only rounding (both wheels get identical inputs)
+SYMMETRY_ATOL = 1e-9
+# kinematics r phi1dot = V + l Omega holds up to the longitudinal creep of the contact (m/s)
+ROLLING_KINEMATICS_ATOL = CREEP_STRAIGHT_MAX
+# rolling torque against -delta N_k: N_k is one control tick old (changes ~1e-4 N per ms of ~20 N)
+MROLL_RTOL = 1e-3
+# normal force of a coasting wheel: no chatter, only the slow change of the load (relative)
+COAST_CHATTER_REL = 1e-6
+# static scenario: the brief's 0.1 % (actual ~1e-7, see docs/mujoco_convergence.md)
+STATIC_RTOL = 1e-3
+# the brief's current tolerance adds 1 mA for dcmotor's end-of-step current in the first 2 ms
+CURRENT_EXTRA_ATOL = 1e-3  # A
 
 
 @pytest.fixture(scope="module")
@@ -58,13 +70,13 @@ def test_straight_matches_closed_form(p, straight):
     V_tol = 1.1 * bound + CREEP_STRAIGHT_MAX + 2e-4  # 2e-4 m/s: first-tick torque (see docstring)
     assert np.all(np.abs(r["V_m_s"] - X[:, 0]) <= V_tol)
     K = p.n * p.c / p.r
-    i_tol = K * V_tol / p.R + 1e-3
+    i_tol = K * V_tol / p.R + CURRENT_EXTRA_ATOL
     late = t > 0.002
     assert np.all(np.abs(r["i1_A"][late] - X[late, 1]) <= i_tol[late])
-    np.testing.assert_allclose(r["i1_A"], r["i2_A"], atol=1e-9)
+    np.testing.assert_allclose(r["i1_A"], r["i2_A"], atol=SYMMETRY_ATOL)
     # the bound is tight enough to mean something: below 0.3 % of the final speed
     assert V_tol[-1] < 3e-3 * X[-1, 0]
-    assert np.abs(r["psi_rad"]).max() < 1e-9 and np.abs(r["y_m"] - 1.0).max() < 1e-9
+    assert np.abs(r["psi_rad"]).max() < SYMMETRY_ATOL and np.abs(r["y_m"] - 1.0).max() < SYMMETRY_ATOL
 
 
 def test_straight_result_shape(p, straight):
@@ -82,7 +94,8 @@ def test_straight_result_shape(p, straight):
     # 500 Hz log
     assert np.diff(r["t_s"]) == pytest.approx(0.002)
     # kinematic consistency: r phi1dot = V + l Omega
-    np.testing.assert_allclose(p.r * r["phi1dot_rad_s"], r["V_m_s"] + p.l * r["Omega_rad_s"], atol=1e-4)
+    np.testing.assert_allclose(p.r * r["phi1dot_rad_s"], r["V_m_s"] + p.l * r["Omega_rad_s"],
+                               atol=ROLLING_KINEMATICS_ATOL)
     assert np.abs(r["vslip_long1_m_s"]).max() < CREEP_STRAIGHT_MAX
 
 
@@ -96,9 +109,9 @@ def test_coasting_deceleration(p):
     decel = np.polyfit(t[sel], V[sel], 1)[0]
     expected = -(p.delta / p.r) * np.mean(r["N1_N"][sel] + r["N2_N"][sel]) / p.m
     assert decel == pytest.approx(expected, rel=COAST_RTOL)
-    np.testing.assert_allclose(r["Mroll1_Nm"][sel], -p.delta * r["N1_N"][sel], rtol=1e-3)
+    np.testing.assert_allclose(r["Mroll1_Nm"][sel], -p.delta * r["N1_N"][sel], rtol=MROLL_RTOL)
     # no chatter of the normal forces
-    assert r["N1_N"][sel].std() < 1e-6 * p.Ns
+    assert r["N1_N"][sel].std() < COAST_CHATTER_REL * p.Ns
 
 
 @pytest.mark.parametrize("name", [n for n, sc in SCENARIOS.items() if sc.x_stop is None])
@@ -119,9 +132,9 @@ def test_every_scenario_runs(p, name):
 
 def test_static_scenario(p):
     r = run_scenario(p, SCENARIOS["static"], duration_s=0.5)
-    np.testing.assert_allclose(r["N1_N"], p.Ns, rtol=1e-3)
-    np.testing.assert_allclose(r["Ncaster_N"], p.N_caster_static, rtol=1e-3)
-    assert np.abs(r["x_m"] - 0.3).max() < 1e-9
+    np.testing.assert_allclose(r["N1_N"], p.Ns, rtol=STATIC_RTOL)
+    np.testing.assert_allclose(r["Ncaster_N"], p.N_caster_static, rtol=STATIC_RTOL)
+    assert np.abs(r["x_m"] - 0.3).max() < SYMMETRY_ATOL
 
 
 def test_s_curve_to_x_stop(p, tmp_path):
