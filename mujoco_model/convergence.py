@@ -197,7 +197,12 @@ def measurements(p: Params | None = None) -> dict:
     K = p.n * p.c / p.r
     A = np.array([[0.0, 2 * K / p.m, -2 * p.delta * p.Ns / (p.r * p.m)],
                   [-K / p.L, -p.R / p.L, p.U0 / p.L], [0.0, 0.0, 0.0]])
-    X = np.array([scipy.linalg.expm(A * tk) @ [0.0, 0.0, 1.0] for tk in rs["t_s"]])
+    E = scipy.linalg.expm(A * (rs["t_s"][1] - rs["t_s"][0]))  # uniform log grid
+    X = np.empty((len(rs["t_s"]), 3))
+    x = np.array([0.0, 0.0, 1.0])
+    for k in range(len(X)):
+        X[k] = x
+        x = E @ x
     late = rs["t_s"] > 0.002
     out["straight"] = (float(np.abs(rs["V_m_s"] - X[:, 0]).max()), float(X[-1, 0]),
                        float(np.abs(rs["i1_A"][late] - X[late, 1]).max()),

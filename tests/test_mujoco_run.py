@@ -52,7 +52,16 @@ def _closed_form(p: Params, U: float, t: np.ndarray) -> np.ndarray:
     A = np.array([[0.0, 2 * K / p.m, -2 * p.delta * p.Ns / (p.r * p.m)],
                   [-K / p.L, -p.R / p.L, U / p.L],
                   [0.0, 0.0, 0.0]])
-    return np.array([scipy.linalg.expm(A * tk) @ [0.0, 0.0, 1.0] for tk in t])
+    # t is uniform (the log grid): x(t_k) = expm(A dt)^k x0, one expm instead of one per sample
+    dt = t[1] - t[0]
+    assert np.allclose(np.diff(t), dt, rtol=0, atol=1e-12)
+    E = scipy.linalg.expm(A * dt)
+    X = np.empty((len(t), 3))
+    x = np.array([0.0, 0.0, 1.0])
+    for k in range(len(t)):
+        X[k] = x
+        x = E @ x
+    return X
 
 
 def test_straight_matches_closed_form(p, straight):
