@@ -233,16 +233,17 @@ class Simulation:
                 out[k] = d.sensordata[self.ix.contact[k]][4:7] @ axle
         return out
 
-    def record(self, out: np.ndarray | None = None) -> np.ndarray:
+    def record(self, out: np.ndarray | None = None, t: float | None = None) -> np.ndarray:
         """One raw log row: t, qpos, qvel, act, ctrl, sensordata, rolling torques (after mj_forward:
-        forces consistent with the state), written into `out` if given."""
+        forces consistent with the state), written into `out` if given. `t`: the exact tick time
+        (default: MuJoCo's accumulated time since t = 0, equal to it to rounding)."""
         d, m = self.d, self.m
         warm = d.qacc_warmstart.copy()
         mujoco.mj_forward(m, d)
         d.qacc_warmstart[:] = warm  # the next step starts exactly as without this row
         row = np.empty(self._nraw) if out is None else out
         i = 1 + m.nq
-        row[0] = self.t
+        row[0] = self.t if t is None else t
         row[1:i] = d.qpos
         row[i:i + m.nv] = d.qvel
         i += m.nv
@@ -297,7 +298,7 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
             end_detail = f"x of A = {d.qpos[0]:.4f} m >= x_stop = {x_stop:g} m"
             reached = True
             if record:
-                sim.record(buf[nrow])
+                sim.record(buf[nrow], t)
                 nrow += 1
                 readings.append(_reading_row(p, path, d, last_sign) if voltages is None else None)
             break
@@ -314,7 +315,7 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
                 U1, U2 = float(np.clip(U1, -p.U_max, p.U_max)), float(np.clip(U2, -p.U_max, p.U_max))
         d.ctrl[0], d.ctrl[1] = float(U1), float(U2)
         if record and k % every == 0:
-            sim.record(buf[nrow])
+            sim.record(buf[nrow], t)
             nrow += 1
             readings.append(rd)
         if k == n_ticks:
