@@ -265,3 +265,15 @@ def test_logging_does_not_change_the_trajectory(p):
     np.testing.assert_allclose(fast["t_s"][::5], slow["t_s"], atol=1e-12)
     for c in ("x_m", "y_m", "psi_rad", "N1_N", "i1_A"):
         np.testing.assert_array_equal(fast[c][::5], slow[c])
+
+
+def test_line_lost_without_steering(p):
+    """Gain k = 0: the robot runs straight on while the s-curve turns away, the line leaves the bar."""
+    from diffdrive.path import s_curve
+
+    r = run(p.replace(k=0.0), s_curve(), duration_s=4.0)
+    lost = r.events_of("line_lost")
+    assert len(lost) == 1
+    i = int(np.searchsorted(r["t_s"], lost[0].t_s))
+    assert r["line_lost"][i] == 1.0 and r["line_lost"][i - 1] == 0.0
+    assert np.abs(r["Delta_m"][i:]).max() == pytest.approx(p.sensor_halfwidth)
