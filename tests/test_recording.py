@@ -1,0 +1,287 @@
+"""Rerun recordings of runs and of a study (reports/recording.py), read back with rerun.chunk.RrdReader.
+
+The inputs are made here: short MuJoCo and analytic runs of step-steer and static, written as a
+small study folder (runs, eq5_on_mujoco_state.parquet, summary.json with one boundary ramp, onsets).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from diffdrive.errors import UserError
+from diffdrive.params import Params
+from diffdrive.results import Event, RunResult
+from diffdrive.scenarios import get
+from reports import recording
+from reports.recording import FORCE_SCALE_M_PER_N, TIMELINE, record_runs, record_study, recording_id
+
+rerun = pytest.importorskip("rerun")
+from rerun.chunk import RrdReader  # noqa: E402
+
+STEER_S = 3.6  # s: past the steering step (3 s) and MuJoCo's line_lost (3.53 s)
+
+
+# ------------------------------------------------------------------------------------------- reading
+
+class Rrd:
+    """The recording store of an .rrd file: per entity, static components and time-sorted columns."""
+
+    def __init__(self, file):
+        reader = RrdReader(file)
+        self.recordings = reader.recordings()
+        self.blueprints = reader.blueprints()
+        self.timelines: set[str] = set()
+        self.static: dict[str, dict[str, list]] = defaultdict(dict)
+        temporal: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
+        for chunk in reader.stream():
+            self.timelines |= set(chunk.timeline_names)
+            batch = chunk.to_record_batch().to_pydict()
+            batch.pop("rerun.controls.RowId", None)
+            if chunk.is_static:
+                self.static[chunk.entity_path].update(batch)
+                continue
+            t = [int(v.value) if hasattr(v, "value") else int(v) for v in batch.pop(TIMELINE)]
+            for comp, values in batch.items():
+                temporal[chunk.entity_path][comp] += [(ti, v) for ti, v in zip(t, values, strict=True) if v is not None]
+        self.temporal = {}
+        for ent, comps in temporal.items():
+            self.temporal[ent] = {c: sorted(rows, key=lambda r: r[0]) for c, rows in comps.items()}
+        self.entities = set(self.static) | set(self.temporal)
+        self.blueprint_entities = {c.entity_path for c in reader.stream(store=self.blueprints[0])} \
+            if self.blueprints else set()
+
+    def times_s(self, entity: str, comp: str) -> np.ndarray:
+        return np.array([t for t, _ in self.temporal[entity][comp]]) * 1e-9
+
+    def values(self, entity: str, comp: str) -> list:
+        return [v for _, v in self.temporal[entity][comp]]
+
+    def scalars(self, entity: str) -> tuple[np.ndarray, np.ndarray]:
+        vals = self.values(entity, "Scalars:scalars")
+        return self.times_s(entity, "Scalars:scalars"), np.array([np.nan if v[0] is None else v[0] for v in vals])
+
+
+# ------------------------------------------------------------------------------------------- inputs
+
+def _with_onsets(res: RunResult, events: list[Event]) -> RunResult:
+    return RunResult(res.scenario, res.model, res.params, res.columns, sorted(res.events + events, key=lambda e: e.t_s),
+                     res.extra)
+
+
+@pytest.fixture(scope="module")
+def runs():
+    from analytic.reference import simulate
+    from compare.study import eq5_on_state_table
+    from mujoco_model.run import run_scenario
+
+    p = Params()
+    m = run_scenario(p, get("step-steer"), STEER_S)
+    # events of every kind the recording marks (the real run has line_lost and end)
+    m = _with_onsets(m, [Event(1.0, "slip_onset", "lateral, wheel 2"), Event(1.5, "liftoff", "wheel 1")])
+    a = simulate(p, get("step-steer"), 1.5)  # shorter than MuJoCo's run: models of unequal length
+    a.model = "analytic"
+    c = RunResult(a.scenario, "analytic-consistent", a.params, {k: v.copy() for k, v in a.columns.items()},
+                  list(a.events), a.extra)
+    static = {"mujoco": run_scenario(p, get("static"), 0.4), "analytic": simulate(p, get("static"), 0.4)}
+    return {"step-steer": {"mujoco": m, "analytic": a, "analytic-consistent": c},
+            "static": static, "eq5": eq5_on_state_table(p, m)}
+
+
+@pytest.fixture(scope="module")
+def study(runs, tmp_path_factory):
+    """A small study folder: runs/<scenario>/<model>, eq5 table, summary.json with one ramp, onsets.csv."""
+    root = tmp_path_factory.mktemp("study")
+    for scenario in ("step-steer", "static"):
+        for model, res in runs[scenario].items():
+            res.write(root / "runs" / scenario / model)
+    runs["eq5"].to_parquet(root / "runs" / "step-steer" / "eq5_on_mujoco_state.parquet", index=False)
+    m = runs["step-steer"]["mujoco"]
+    series = m.to_pandas().iloc[::10].reset_index(drop=True)  # 50 Hz, as the study's ramps
+    (root / "ramps").mkdir()
+    series.to_parquet(root / "ramps" / "ramp00.parquet", index=False)
+    vomega = series["V_m_s"] * series["Omega_rad_s"].abs()
+    row = {"family": "boundary", "h_m": 0.075, "f": 0.7, "a_m": 0.15, "radius_m": 1.0,
+           "eq8_slip_VOmega": float(vomega.max()) * 0.5,  # reached during the run
+           "eq13_liftoff_VOmega": float(vomega.max()) * 10,  # not reached
+           "ext_slip_VOmega": float(vomega.max()) * 0.8, "ext_liftoff_VOmega": None,
+           "mujoco_onset_VOmega": 0.1, "mujoco_onset_kind": "lateral_slip", "series_file": "ramps/ramp00.parquet"}
+    (root / "summary.json").write_text(json.dumps({"mode": "quick", "verdicts": [], "boundaries": [row]}))
+    (root / "tables").mkdir()
+    pd.DataFrame([{"ramp": 0, "t_s": 1.0, "kind": "lateral_slip", "wheel": 2, "VOmega_m_s2": 0.1, "radius_m": 1.0},
+                  {"ramp": 0, "t_s": 1.5, "kind": "liftoff", "wheel": 1, "VOmega_m_s2": 0.2, "radius_m": 1.0},
+                  {"ramp": 1, "t_s": 1.5, "kind": "liftoff", "wheel": 1, "VOmega_m_s2": 0.2, "radius_m": 1.0}]
+                 ).to_csv(root / "tables" / "onsets.csv", index=False)
+    return root
+
+
+@pytest.fixture(scope="module")
+def steer_rrd(runs, tmp_path_factory):
+    file = tmp_path_factory.mktemp("rrd") / "step-steer.rrd"
+    out = record_runs(runs["step-steer"], file, path=get("step-steer").path, eq5=runs["eq5"], title="test")
+    assert out == file
+    return Rrd(file)
+
+
+# ------------------------------------------------------------------------------------------- tests
+
+def test_runs_entities(steer_rrd):
+    r = steer_rrd
+    assert len(r.recordings) == 1 and r.recordings[0].recording_id == recording_id(
+        "step-steer|mujoco,analytic,analytic-consistent")
+    assert r.timelines == {TIMELINE}  # no log_time / log_tick: deterministic
+    expected = {"/world/floor", "/world/path", "/events/mujoco", "/events/analytic", "/events/analytic-consistent"}
+    for model in ("mujoco", "analytic", "analytic-consistent"):
+        expected |= {f"/world/{model}/robot", f"/world/{model}/C5_path", f"/world/{model}/A_path"}
+        expected |= {f"/world/{model}/robot/{part}" for part in
+                     ("platform", "wheels", "caster", "sensor_bar", "N1", "N2")}
+        expected |= {f"/{model}/{e}" for e in ("N/N1", "N/N2", "Delta", "V", "Omega", "slip_margin_eq8",
+                                               "current/i1", "current/i2", "voltage/U1", "voltage/U2")}
+    expected |= {"/mujoco/util/util1", "/mujoco/util/util2", "/mujoco/N/Ncaster", "/world/mujoco/onsets",
+                 "/analytic/N/N1_printed_eq5", "/analytic/mode/mode1"}
+    expected |= {f"/eq5_on_mujoco_state/{e}" for e in ("N1_eq5", "N2_eq5", "N1_ext", "N2_ext", "Omegadot")}
+    assert expected <= r.entities, sorted(expected - r.entities)
+    assert "/mujoco/mode/mode1" not in r.entities  # only the columns a run has
+    assert r.blueprints and any(e.startswith("/view/") for e in r.blueprint_entities)
+
+
+def test_runs_scalars_equal_the_tables(runs, steer_rrd):
+    r = steer_rrd
+    for model, res in runs["step-steer"].items():
+        for entity, column in (("N/N1", "N1_N"), ("N/N2", "N2_N"), ("Delta", "Delta_m"), ("Omega", "Omega_rad_s"),
+                               ("current/i1", "i1_A"), ("voltage/U2", "U2_V"), ("slip_margin_eq8", "slip_margin_eq8")):
+            t, v = r.scalars(f"/{model}/{entity}")
+            np.testing.assert_allclose(t, res.t, atol=1e-9)
+            np.testing.assert_array_equal(v, np.asarray(res[column], dtype=float))
+    t, v = r.scalars("/mujoco/util/util1")
+    np.testing.assert_array_equal(v, runs["step-steer"]["mujoco"]["util1"])
+    eq5 = runs["eq5"]
+    for entity, column in (("N1_eq5", "N1_eq5_N"), ("N2_ext", "N2_ext_N"), ("Omegadot", "Omegadot_rad_s2")):
+        t, v = r.scalars(f"/eq5_on_mujoco_state/{entity}")
+        np.testing.assert_allclose(t, eq5["t_s"], atol=1e-9)
+        np.testing.assert_array_equal(v, eq5[column].to_numpy(float))
+
+
+def test_runs_events_are_text_logs(runs, steer_rrd):
+    r = steer_rrd
+    for model, res in runs["step-steer"].items():
+        texts = r.values(f"/events/{model}", "TextLog:text")
+        levels = [v[0] for v in r.values(f"/events/{model}", "TextLog:level")]
+        assert len(texts) == len(res.events)
+        np.testing.assert_allclose(r.times_s(f"/events/{model}", "TextLog:text"), [e.t_s for e in res.events],
+                                   atol=1e-9)
+        assert levels == ["WARN" if e.kind in ("slip_onset", "liftoff", "line_lost") else "INFO" for e in res.events]
+    onsets = r.static["/world/mujoco/onsets"]
+    labels = onsets["Points3D:labels"][0]
+    assert len(labels) == 3 and any("line_lost" in s for s in labels) and any("liftoff" in s for s in labels)
+
+
+def test_runs_poses_and_force_arrows(runs, steer_rrd):
+    r = steer_rrd
+    m = runs["step-steer"]["mujoco"]
+    ent = "/world/mujoco/robot"
+    t = r.times_s(ent, "Transform3D:translation")
+    assert 0.9 * STEER_S * recording.SCENE_RATE_HZ <= len(t) <= STEER_S * recording.SCENE_RATE_HZ + 2
+    idx = np.searchsorted(m.t, t - 1e-9)
+    np.testing.assert_allclose(m.t[idx], t, atol=1e-9)
+    xyz = np.array([v[0] for v in r.values(ent, "Transform3D:translation")])
+    np.testing.assert_allclose(xyz, np.column_stack([m["x_m"], m["y_m"], m["z_A_m"]])[idx], atol=1e-5)
+    q = np.array([v[0] for v in r.values(ent, "Transform3D:quaternion")])  # x y z w
+    yaw = np.arctan2(2 * (q[:, 3] * q[:, 2] + q[:, 0] * q[:, 1]), 1 - 2 * (q[:, 1] ** 2 + q[:, 2] ** 2))
+    np.testing.assert_allclose(np.angle(np.exp(1j * (yaw - m["psi_rad"][idx]))), 0, atol=1e-5)
+    arrows = np.array([v[0] for v in r.values(f"{ent}/N1", "Arrows3D:vectors")])
+    np.testing.assert_allclose(arrows[:, 2], FORCE_SCALE_M_PER_N * m["N1_N"][idx], rtol=1e-5, atol=1e-6)
+    assert "Arrows3D:vectors" not in r.static[f"{ent}/N1"]  # a static vector would hide the time series
+    # the analytic robot stands at the wheel height r
+    za = np.array([v[0][2] for v in r.values("/world/analytic/robot", "Transform3D:translation")])
+    np.testing.assert_allclose(za, Params().r, rtol=1e-6)
+
+
+def test_single_model_recording(runs, tmp_path):
+    """What ``diffdrive run ... --rrd FILE`` writes: one model, no eq5 table, no path."""
+    res = runs["static"]["analytic"]
+    file = record_runs({"analytic": res}, tmp_path / "sub" / "one.rrd")
+    r = Rrd(file)
+    assert {"/analytic/N/N1", "/world/analytic/robot", "/world/floor"} <= r.entities
+    assert not any(e.startswith(("/mujoco", "/eq5_on_mujoco_state", "/world/path")) for e in r.entities)
+    assert "/events/analytic" not in r.entities  # the static analytic run has no events
+    assert r.blueprints
+    assert not list(tmp_path.glob("sub/.*partial*"))
+
+
+def test_record_study(study, runs):
+    files = record_study(study)
+    names = sorted(f.name for f in files)
+    assert names == ["boundary-map.rrd", "static.rrd", "step-steer.rrd"]
+    assert all(f.parent == study / "recordings" and f.stat().st_size > 0 for f in files)
+    static = Rrd(study / "recordings" / "static.rrd")
+    assert {"/mujoco/N/N1", "/analytic/N/N2", "/world/path", "/world/mujoco/robot"} <= static.entities
+    assert not any(e.startswith("/eq5_on_mujoco_state") for e in static.entities)
+    _, v = static.scalars("/mujoco/N/N1")
+    np.testing.assert_array_equal(v, runs["static"]["mujoco"]["N1_N"])
+    steer = Rrd(study / "recordings" / "step-steer.rrd")
+    assert "/eq5_on_mujoco_state/N1_eq5" in steer.entities
+
+
+def test_boundary_map(study, runs):
+    record_study(study)
+    r = Rrd(study / "recordings" / "boundary-map.rrd")
+    assert r.timelines == {TIMELINE} and r.blueprints
+    base = "/ramps/ramp00"
+    expected = {f"{base}/{e}" for e in ("util/util1", "util/util2", "N/N1", "N/N2", "VOmega/measured",
+                                        "VOmega/eq8_slip", "VOmega/ext_slip", "events", "info", "world",
+                                        "world/floor", "world/path", "world/mujoco/robot", "world/onsets",
+                                        "world/predicted_onsets")}
+    assert expected <= r.entities, sorted(expected - r.entities)
+    assert f"{base}/VOmega/eq13_liftoff" not in r.entities  # 10x beyond the ramp: text only
+    series = pd.read_parquet(study / "ramps" / "ramp00.parquet")
+    t, v = r.scalars(f"{base}/VOmega/measured")
+    np.testing.assert_allclose(v, series["V_m_s"] * series["Omega_rad_s"].abs())
+    _, util = r.scalars(f"{base}/util/util1")
+    np.testing.assert_array_equal(util, series["util1"])
+    texts = [x[0] for x in r.values(f"{base}/events", "TextLog:text")]
+    levels = [x[0] for x in r.values(f"{base}/events", "TextLog:level")]
+    assert len(texts) == 2 + 4  # the ramp's two observed onsets (not ramp 1's) and four predictions
+    assert levels.count("WARN") == 2 and sum("predicted" in s for s in texts) == 4
+    assert any("not reached" in s for s in texts) and any("8-ext slip" in s and "reached here" in s for s in texts)
+    # the eq. 8 prediction is logged where the measured V|Omega| first reaches it
+    q = json.loads((study / "summary.json").read_text())["boundaries"][0]["eq8_slip_VOmega"]
+    t_pred = r.times_s(f"{base}/events", "TextLog:text")[[i for i, s in enumerate(texts) if "eq. 8 slip" in s][0]]
+    assert math.isclose(t_pred, t[np.argmax(v >= q)], abs_tol=1e-9)
+
+
+def test_deterministic(runs, tmp_path):
+    res = runs["static"]
+    a, b = (Rrd(record_runs(res, tmp_path / f"{k}.rrd", path=get("static").path)) for k in "ab")
+    assert a.recordings[0].recording_id == b.recordings[0].recording_id
+    assert a.entities == b.entities
+    assert a.temporal == b.temporal and a.static == b.static
+
+
+def test_missing_inputs_are_user_errors(study, tmp_path):
+    with pytest.raises(UserError, match="not found"):
+        record_study(tmp_path / "nowhere")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(UserError, match="no runs/"):
+        record_study(tmp_path / "empty")
+    bad = tmp_path / "bad"
+    (bad / "runs" / "static" / "mujoco").mkdir(parents=True)
+    (bad / "summary.json").write_text("{}")
+    with pytest.raises(UserError, match="not a readable run folder"):
+        record_study(bad)
+    (bad / "summary.json").write_text("{not json")
+    with pytest.raises(UserError, match="summary.json"):
+        record_study(bad)
+    with pytest.raises(UserError, match="no runs given"):
+        record_runs({}, tmp_path / "x.rrd")
+    # a boundary row whose series file is missing
+    summary = json.loads((study / "summary.json").read_text())
+    summary["boundaries"][0]["series_file"] = "ramps/missing.parquet"
+    with pytest.raises(UserError, match="missing.parquet"):
+        recording.record_boundary_map(study, tmp_path / "b.rrd", summary)
+    assert not (tmp_path / "b.rrd").exists()
