@@ -456,7 +456,8 @@ def _log_events(rec, entity: str, events: list[Event], prefix: str) -> None:
 def _log_runs(rec, results: dict[str, RunResult], path, eq5: pd.DataFrame | None) -> None:
     import rerun as rr
 
-    rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    for entity in ("/", "/world"):
+        rec.log(entity, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     xy = np.concatenate([np.column_stack([r[c1], r[c2]]) for r in results.values()
                          for c1, c2 in (("x_m", "y_m"), ("sensor_x_m", "sensor_y_m")) if c1 in r.columns])
     _log_floor_and_path(rec, "/world", xy, path)
@@ -571,7 +572,8 @@ def _log_ramps(rec, ramps, summary: dict) -> None:
 
     from diffdrive.path import Path as RefPath
 
-    rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    for entity in ("/", "/ramps"):
+        rec.log(entity, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     color = MODEL_COLORS["mujoco"]
     for (name, row, series, onsets), (ox, oy) in zip(ramps, _ramp_grid(ramps), strict=True):
         base = f"/ramps/{name}"
@@ -584,6 +586,7 @@ def _log_ramps(rec, ramps, summary: dict) -> None:
         # 3D: the ramp's own floor, the reference circle (centre (0, R)), the robot, the onsets
         world = f"{base}/world"
         rec.log(world, rr.Transform3D(translation=[ox, oy, 0.0]), static=True)
+        rec.log(world, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         radius = _finite(row.get("radius_m"))
         circle = (RefPath.from_pieces((0.0, 0.0, 0.0), [("arc", radius, 1.9 * math.pi)])
                   if radius is not None and radius > 0 else None)
@@ -663,8 +666,8 @@ def _boundary_blueprint(ramps):
     import rerun.blueprint as rrb
 
     tabs = [rrb.Horizontal(
-        rrb.Spatial3DView(name="ramps (MuJoCo)", origin="/", contents=["/ramps/*/world/**"]),
-        rrb.TextLogView(name="onsets, all ramps", origin="/", contents=["/ramps/*/events"]),
+        rrb.Spatial3DView(name="ramps (MuJoCo)", origin="/ramps"),
+        rrb.TextLogView(name="onsets, all ramps", origin="/ramps"),
         column_shares=[3, 2], name="overview")]
     for name, row, _series, _onsets in ramps:
         base = f"/ramps/{name}"
