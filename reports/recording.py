@@ -526,7 +526,21 @@ def _run_blueprint(scenario: str, models: list[str], has_eq5: bool):
         ts("normal forces, N", per_model("N/**") + [f"/eq5_on_mujoco_state/{e}" for e, _c, _l, k in EQ5_SIGNALS
                                                     if has_eq5 and e.startswith("N")]),
         name="all signals")
-    return rrb.Blueprint(rrb.Tabs(main, signals, active_tab=0), collapse_panels=True)
+    return rrb.Blueprint(_stable_ids(rrb.Tabs(main, signals, active_tab=0), scenario), collapse_panels=True)
+
+
+def _stable_ids(part, key: str, _counter: list | None = None):
+    """Give a blueprint's containers and views ids derived from `key` and their place in the tree
+    (rerun draws random ones), so that the same recording gets the same blueprint."""
+    import rerun.blueprint as rrb
+
+    counter = [0] if _counter is None else _counter
+    part.id = uuid.uuid5(_ID_NAMESPACE, f"blueprint/{key}/{counter[0]}")
+    counter[0] += 1
+    if isinstance(part, rrb.Container):
+        for child in part.contents:
+            _stable_ids(child, key, counter)
+    return part
 
 
 # ----------------------------------------------------------------------------------- boundary map
@@ -681,5 +695,5 @@ def _boundary_blueprint(ramps):
                 rrb.TextLogView(name="onsets", origin=f"{base}/events"),
                 rrb.Spatial3DView(name="3D", origin=f"{base}/world")),
             column_shares=[3, 2], name=_ramp_label(row, name)))
-    return rrb.Blueprint(rrb.Tabs(*tabs, active_tab=0), collapse_panels=True)
+    return rrb.Blueprint(_stable_ids(rrb.Tabs(*tabs, active_tab=0), "boundary-map"), collapse_panels=True)
 

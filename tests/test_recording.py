@@ -53,8 +53,12 @@ class Rrd:
         for ent, comps in temporal.items():
             self.temporal[ent] = {c: sorted(rows, key=lambda r: r[0]) for c, rows in comps.items()}
         self.entities = set(self.static) | set(self.temporal)
-        self.blueprint_entities = {c.entity_path for c in reader.stream(store=self.blueprints[0])} \
-            if self.blueprints else set()
+        self.blueprint_entities: set[str] = set()
+        self.view_queries: list[str] = []  # the blueprint's view contents, one query line each
+        for chunk in reader.stream(store=self.blueprints[0]) if self.blueprints else []:
+            self.blueprint_entities.add(chunk.entity_path)
+            for q in chunk.to_record_batch().to_pydict().get("ViewContents:query", []):
+                self.view_queries += q or []
 
     def times_s(self, entity: str, comp: str) -> np.ndarray:
         return np.array([t for t, _ in self.temporal[entity][comp]]) * 1e-9
@@ -148,6 +152,10 @@ def test_runs_entities(steer_rrd):
     assert expected <= r.entities, sorted(expected - r.entities)
     assert "/mujoco/mode/mode1" not in r.entities  # only the columns a run has
     assert r.blueprints and any(e.startswith("/view/") for e in r.blueprint_entities)
+    # step-steer's question: N1, N2 of the models against eq. 5 on MuJoCo's state, and Omega
+    for q in ("/mujoco/N/N1", "/analytic/N/N2", "/eq5_on_mujoco_state/N1_eq5", "/eq5_on_mujoco_state/N2_ext",
+              "/analytic-consistent/Omega"):
+        assert q in r.view_queries, q
 
 
 def test_runs_scalars_equal_the_tables(runs, steer_rrd):
@@ -261,6 +269,7 @@ def test_deterministic(runs, tmp_path):
     assert a.recordings[0].recording_id == b.recordings[0].recording_id
     assert a.entities == b.entities
     assert a.temporal == b.temporal and a.static == b.static
+    assert a.blueprint_entities == b.blueprint_entities and a.view_queries == b.view_queries
 
 
 def test_missing_inputs_are_user_errors(study, tmp_path):
