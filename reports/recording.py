@@ -112,6 +112,11 @@ def record_runs(results: dict[str, RunResult], out_file, path=None, eq5: pd.Data
     if not results:
         raise UserError("nothing to record: no runs given")
     scenario = next(iter(results.values())).scenario
+    for model, res in results.items():
+        missing = [c for c in ("t_s", "x_m", "y_m", "psi_rad") if c not in res.columns]
+        if missing or len(res.t) == 0:
+            raise UserError(f"run {scenario} / {model}: " + (f"no column(s) {', '.join(missing)}" if missing
+                                                             else "no rows to record"))
     out = Path(out_file)
     rec, tmp = _open(out, f"{scenario}|{','.join(results)}", title or f"{scenario}: {', '.join(results)}",
                      _run_blueprint(scenario, list(results), eq5 is not None))
@@ -132,7 +137,7 @@ def record_study(study_dir) -> list[Path]:
     if not runs_dir.is_dir():
         raise UserError(f"{study}: not a study folder (no runs/ folder)")
     summary = _read_json(study / "summary.json")
-    scenario_dirs = sorted(d for d in runs_dir.iterdir() if d.is_dir())
+    scenario_dirs = sorted(d for d in runs_dir.iterdir() if d.is_dir() and not d.name.startswith("."))
     if not scenario_dirs:
         raise UserError(f"{runs_dir}: no scenario folders")
     out_dir = study / "recordings"
@@ -187,7 +192,7 @@ def record_boundary_map(study_dir, out_file, summary: dict | None = None) -> Pat
     rec, tmp = _open(out, "boundary-map", f"boundary map ({summary.get('mode', 'study')} study, {len(ramps)} ramps)",
                      _boundary_blueprint(ramps))
     try:
-        _log_ramps(rec, ramps, summary)
+        _log_ramps(rec, ramps)
     finally:
         _close(rec)
     return _commit(tmp, out)
@@ -581,86 +586,103 @@ def _ramp_grid(ramps) -> list[tuple[float, float]]:
     return [((i % ncol) * spacing, -(i // ncol) * spacing) for i in range(len(ramps))]
 
 
-def _log_ramps(rec, ramps, summary: dict) -> None:
+def _log_ramps(rec, ramps) -> None:
+    import rerun as rr
+
+    for entity in ("/", "/ramps"):
+        rec.log(entity, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    for (name, row, series, onsets), offset in zip(ramps, _ramp_grid(ramps), strict=True):
+        _log_ramp(rec, name, row, series, onsets, offset)
+
+
+def _log_ramp(rec, name: str, row: dict, series: pd.DataFrame, onsets: pd.DataFrame | None, offset) -> None:
     import rerun as rr
 
     from diffdrive.path import Path as RefPath
 
-    for entity in ("/", "/ramps"):
-        rec.log(entity, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     color = MODEL_COLORS["mujoco"]
-    for (name, row, series, onsets), (ox, oy) in zip(ramps, _ramp_grid(ramps), strict=True):
-        base = f"/ramps/{name}"
-        cols = {c: series[c].to_numpy() for c in series.columns}
-        p = _ramp_params(row)
-        t = np.asarray(cols["t_s"], dtype=float)
-        V, Om = np.asarray(cols["V_m_s"], float), np.asarray(cols["Omega_rad_s"], float)
-        vomega = V * np.abs(Om)
-        label = _ramp_label(row, name)
-        # 3D: the ramp's own floor, the reference circle (centre (0, R)), the robot, the onsets
-        world = f"{base}/world"
-        rec.log(world, rr.Transform3D(translation=[ox, oy, 0.0]), static=True)
-        rec.log(world, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        radius = _finite(row.get("radius_m"))
-        circle = (RefPath.from_pieces((0.0, 0.0, 0.0), [("arc", radius, 1.9 * math.pi)])
-                  if radius is not None and radius > 0 else None)
-        xy = np.column_stack([cols["x_m"], cols["y_m"]])
-        _log_floor_and_path(rec, world, xy, circle)
-        _log_robot(rec, f"{world}/mujoco", cols, p, color, label=name)
-        rec.log(f"{world}/label", rr.Points3D([[0.0, -0.5, 0.05]], radii=[0.001], labels=[label]), static=True)
-        # signals
-        for entity, column, lab in RAMP_SIGNALS:
-            if column in cols:
-                shade = 0.45 if entity.endswith("2") else 0.0
-                _scalars(rec, f"{base}/{entity}", t, cols[column], f"{name} {lab}", _shade(color, shade))
-        _scalars(rec, f"{base}/VOmega/measured", t, vomega, f"{name} V|Omega| (MuJoCo)", color)
-        # predicted onsets: constant lines at the predicted V|Omega| (if the plot can show them)
-        top = float(np.nanmax(vomega)) if len(vomega) else 0.0
-        when = predicted_onset_times(t, vomega, row)
-        texts = []
-        for key, column, lab in PREDICTIONS:
-            q = _finite(row.get(column))
-            if q is None:
-                texts.append((0.0, f"predicted {lab}: none", "INFO"))
-                continue
-            if q <= 1.5 * top:
-                _scalars(rec, f"{base}/VOmega/{key}", [t[0], t[-1]], [q, q], f"{lab} predicted", PREDICTION_COLORS[key])
-            if when[key] is None:
-                texts.append((float(t[-1]), f"predicted {lab} at V|Omega| = {q:.4g} m/s^2: not reached by the ramp "
-                                            f"(max {top:.4g})", "INFO"))
-            else:
-                texts.append((when[key], f"predicted {lab} at V|Omega| = {q:.4g} m/s^2 (reached here)", "INFO"))
-        obs_pos, obs_labels = [], []
-        if onsets is not None:
-            first_seen = set()
-            for o in onsets.sort_values("t_s", kind="stable").to_dict("records"):
-                wheel = o.get("wheel")
-                wheel = None if wheel is None or (isinstance(wheel, float) and math.isnan(wheel)) else int(wheel)
-                vq = _finite(o.get("VOmega_m_s2"))
-                texts.append((float(o["t_s"]), f"observed {o['kind']}" + (f" wheel {wheel}" if wheel else "")
-                              + (f" at V|Omega| = {vq:.4g} m/s^2" if vq is not None else ""), "WARN"))
-                if (o["kind"], wheel) not in first_seen:  # 3D marker at the first onset of each kind and wheel
-                    first_seen.add((o["kind"], wheel))
-                    x, y, psi = (float(np.interp(o["t_s"], t, np.asarray(cols[c], float)))
-                                 for c in ("x_m", "y_m", "psi_rad"))
-                    off = 0.0 if wheel is None else (-p.l if wheel == 1 else p.l)
-                    obs_pos.append([x - off * math.sin(psi), y + off * math.cos(psi), 0.02])
-                    obs_labels.append(f"first {o['kind']}" + (f" wheel {wheel}" if wheel else ""))
-        if obs_pos:
-            rec.log(f"{world}/onsets", rr.Points3D(obs_pos, radii=[0.035], colors=[_shade(color, -0.5)],
-                                                   labels=obs_labels), static=True)
-        pred_pos, pred_labels = [], []
-        for key, _column, lab in PREDICTIONS:
-            if when[key] is not None:
-                pred_pos.append([float(np.interp(when[key], t, cols[c])) for c in ("x_m", "y_m")] + [0.03])
-                pred_labels.append(f"predicted {lab}")
-        if pred_pos:
-            rec.log(f"{world}/predicted_onsets", rr.Points3D(pred_pos, radii=[0.03], colors=[(170, 40, 170)],
-                                                             labels=pred_labels), static=True)
-        texts.sort(key=lambda x: x[0])
-        rec.send_columns(f"{base}/events", indexes=_times([x[0] for x in texts]), columns=rr.TextLog.columns(
-            text=[x[1] for x in texts], level=[x[2] for x in texts]))
-        rec.log(f"{base}/info", rr.TextDocument(_ramp_markdown(row, label), media_type="text/markdown"), static=True)
+    base, world = f"/ramps/{name}", f"/ramps/{name}/world"
+    cols = {c: series[c].to_numpy() for c in series.columns}
+    p = _ramp_params(row)
+    t = np.asarray(cols["t_s"], dtype=float)
+    vomega = np.asarray(cols["V_m_s"], float) * np.abs(np.asarray(cols["Omega_rad_s"], float))
+    label = _ramp_label(row, name)
+    # 3D: the ramp's own floor, the reference circle (centre (0, R)), the robot
+    rec.log(world, rr.Transform3D(translation=[offset[0], offset[1], 0.0]), static=True)
+    rec.log(world, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    radius = _finite(row.get("radius_m"))
+    circle = (RefPath.from_pieces((0.0, 0.0, 0.0), [("arc", radius, 1.9 * math.pi)])
+              if radius is not None and radius > 0 else None)
+    _log_floor_and_path(rec, world, np.column_stack([cols["x_m"], cols["y_m"]]), circle)
+    _log_robot(rec, f"{world}/mujoco", cols, p, color, label=name)
+    rec.log(f"{world}/label", rr.Points3D([[0.0, -0.5, 0.05]], radii=[0.001], labels=[label]), static=True)
+    # signals
+    for entity, column, lab in RAMP_SIGNALS:
+        if column in cols:
+            shade = 0.45 if entity.endswith("2") else 0.0
+            _scalars(rec, f"{base}/{entity}", t, cols[column], f"{name} {lab}", _shade(color, shade))
+    _scalars(rec, f"{base}/VOmega/measured", t, vomega, f"{name} V|Omega| (MuJoCo)", color)
+    texts = _ramp_predictions(rec, base, t, vomega, cols, row) + _ramp_observed(rec, world, t, cols, p, onsets)
+    texts.sort(key=lambda x: x[0])
+    rec.send_columns(f"{base}/events", indexes=_times([x[0] for x in texts]), columns=rr.TextLog.columns(
+        text=[x[1] for x in texts], level=[x[2] for x in texts]))
+    rec.log(f"{base}/info", rr.TextDocument(_ramp_markdown(row, label), media_type="text/markdown"), static=True)
+
+
+def _ramp_predictions(rec, base: str, t, vomega, cols: dict, row: dict) -> list[tuple[float, str, str]]:
+    """Predicted onsets: a constant line at each predicted V|Omega| (if the plot can show it), a
+    marker on A's path where the ramp reaches it; returns their (time, text, level) log entries."""
+    import rerun as rr
+
+    top = float(np.nanmax(vomega)) if len(vomega) and np.any(np.isfinite(vomega)) else 0.0
+    when = predicted_onset_times(t, vomega, row)
+    texts, pos, labels = [], [], []
+    for key, column, lab in PREDICTIONS:
+        q = _finite(row.get(column))
+        if q is None:
+            texts.append((float(t[0]), f"predicted {lab}: none", "INFO"))
+            continue
+        if q <= 1.5 * top:
+            _scalars(rec, f"{base}/VOmega/{key}", [t[0], t[-1]], [q, q], f"{lab} predicted", PREDICTION_COLORS[key])
+        if when[key] is None:
+            texts.append((float(t[-1]), f"predicted {lab} at V|Omega| = {q:.4g} m/s^2: not reached by the ramp "
+                                        f"(max {top:.4g})", "INFO"))
+            continue
+        texts.append((when[key], f"predicted {lab} at V|Omega| = {q:.4g} m/s^2 (reached here)", "INFO"))
+        pos.append([float(np.interp(when[key], t, cols[c])) for c in ("x_m", "y_m")] + [0.03])
+        labels.append(f"predicted {lab}")
+    if pos:
+        rec.log(f"{base}/world/predicted_onsets", rr.Points3D(pos, radii=[0.03], colors=[(170, 40, 170)],
+                                                              labels=labels), static=True)
+    return texts
+
+
+def _ramp_observed(rec, world: str, t, cols: dict, p: Params, onsets) -> list[tuple[float, str, str]]:
+    """MuJoCo's observed onsets (``tables/onsets.csv``): a log entry each, a marker at the wheel of
+    the first one of each kind and wheel."""
+    import rerun as rr
+
+    if onsets is None:
+        return []
+    texts, pos, labels, seen = [], [], [], set()
+    for o in onsets.sort_values("t_s", kind="stable").to_dict("records"):
+        wheel = o.get("wheel")
+        wheel = None if wheel is None or (isinstance(wheel, float) and math.isnan(wheel)) else int(wheel)
+        what = f"{o['kind']}" + (f" wheel {wheel}" if wheel else "")
+        vq = _finite(o.get("VOmega_m_s2"))
+        texts.append((float(o["t_s"]), f"observed {what}" + (f" at V|Omega| = {vq:.4g} m/s^2" if vq is not None
+                                                              else ""), "WARN"))
+        if (o["kind"], wheel) in seen:
+            continue
+        seen.add((o["kind"], wheel))
+        x, y, psi = (float(np.interp(o["t_s"], t, np.asarray(cols[c], float))) for c in ("x_m", "y_m", "psi_rad"))
+        off = 0.0 if wheel is None else (-p.l if wheel == 1 else p.l)
+        pos.append([x - off * math.sin(psi), y + off * math.cos(psi), 0.02])
+        labels.append(f"first {what}")
+    if pos:
+        rec.log(f"{world}/onsets", rr.Points3D(pos, radii=[0.035], colors=[_shade(MODEL_COLORS["mujoco"], -0.5)],
+                                               labels=labels), static=True)
+    return texts
 
 
 def _ramp_markdown(row: dict, label: str) -> str:

@@ -288,6 +288,10 @@ def test_missing_inputs_are_user_errors(study, tmp_path):
         record_study(bad)
     with pytest.raises(UserError, match="no runs given"):
         record_runs({}, tmp_path / "x.rrd")
+    empty = RunResult("static", "mujoco", Params(), {c: np.zeros(0) for c in ("t_s", "x_m", "y_m", "psi_rad")})
+    with pytest.raises(UserError, match="no rows"):
+        record_runs({"mujoco": empty}, tmp_path / "x.rrd")
+    assert not list(tmp_path.glob("*.rrd"))
     # a boundary row whose series file is missing
     summary = json.loads((study / "summary.json").read_text())
     summary["boundaries"][0]["series_file"] = "ramps/missing.parquet"
