@@ -5,7 +5,10 @@ force. A full contact model also has:
 
 * longitudinal load transfer: C1 (height h) accelerating along x1 with a_x = Vdot - a Omega^2
   shifts load between the wheel pair and the smooth support (in a steady turn a_x = -a Omega^2,
-  so the turn itself moves load to the support);
+  so the turn itself moves load to the support); and rolling resistance itself, whose normal
+  force acts delta ahead of the wheel's lowest point, moves a little load onto the wheels; and
+  yawing itself needs a pitch moment I_xz Omega^2 when the masses are not all at C1's height
+  (`product_of_inertia_xz`);
 * the wheels' spin gyroscopics: each wheel's spin momentum Jky phi_k dot (along y1) turned at
   Omega needs a roll moment Jky Omega (phi1dot + phi2dot), which the floor supplies through
   N1 - N2 (rotor momentum n Jry phi dot is left out: MuJoCo's armature, which carries the rotors'
@@ -15,11 +18,17 @@ force. A full contact model also has:
   from the motion (V, Omega, Vdot, Omegadot) whatever the motors do:
 
       Fx1 + Fx2 = (m1 + 2 mk) a_x,   l (Fx1 - Fx2) = J1 Omegadot + a (m1 + 2 mk) a_y,
-      Fy1 + Fy2 = (m1 + 2 mk) a_y,   split in proportion to N_k (equal utilisation)
+      Fy1 + Fy2 = (m1 + 2 mk) a_y
 
-  and a wheel slips when sqrt(Fx_k^2 + Fy_k^2) > f N_k ("8-ext"). In a steady turn the inner
-  wheel must brake (Fx < 0) to supply the yaw moment a (m1 + 2 mk) a_y while its load falls, so it
-  slips before it lifts unless its friction is large.
+  and a wheel slips when sqrt(Fx_k^2 + Fy_k^2) > f N_k ("8-ext"). How Fy splits between the wheels
+  is not fixed by rigid-body mechanics (both act at the axle). Both wheels sit at the same point of
+  the body x1 axis, so they see the same lateral creep; a contact whose tangential stiffness does
+  not depend on its load (MuJoCo's soft contacts, a hard wheel) then carries the same lateral
+  force: the default split is **equal** (``split="equal"``). ``split="proportional"`` (Fy_k ~ N_k,
+  equal utilisation) is the best case any contact could reach. In a steady turn the inner wheel
+  must brake (Fx < 0) to supply the yaw moment a (m1 + 2 mk) a_y and carry its share of Fy while
+  its load falls, so it slips first; with an equal split it always slips before it lifts
+  (its share of Fy stays finite as N -> 0).
 
 Derivations: ``docs/model.md`` (section "What the reduced model leaves out") and
 ``docs/validation.md``.
@@ -39,34 +48,54 @@ def accelerations_C1(p: Params, V, Omega, Vdot, Omegadot):
     return Vdot - p.a * Omega**2, eq.lateral_acceleration(p, V, Omega, Omegadot)
 
 
+def product_of_inertia_xz(p: Params) -> float:
+    """I_xz = -sum m dx dz of the whole robot about C1, kg m^2, with the wheels' masses mk on the
+    axle at height r and the rest (m1) where it puts C1 at (a, 0, h) (the mass mapping of
+    ``docs/mujoco_model.md``). Yawing at Omega, the robot needs the pitch moment I_xz Omega^2: a tall
+    robot (h > r) with C1 ahead of the axle takes load off its wheels in a fast turn."""
+    x_c, z_c = p.M * p.a / p.m1, (p.M * p.h - 2 * p.mk * p.r) / p.m1  # platform's centre of mass
+    return -(p.m1 * (x_c - p.a) * (z_c - p.h) + 2 * p.mk * (0.0 - p.a) * (p.r - p.h))
+
+
 def normal_forces_ext(p: Params, V, Omega, Vdot, Omegadot):
     """"5-ext": N1, N2 and the support's Nc with longitudinal load transfer and wheel-spin
     gyroscopics, N. Reduces to eq. (5) when a_x = 0 and Jky = 0."""
     ax, ay = accelerations_C1(p, V, Omega, Vdot, Omegadot)
-    N_pair = p.M * (p.g * p.a1 + p.h * ax) / (p.a + p.a1)  # pitch balance about the support
+    # pitch balance about the support; a rolling wheel's normal force acts delta ahead of its
+    # lowest point (the picture behind eq. 4), which shortens its lever arm to the support
+    lever = p.a + p.a1 - p.delta * np.sign(V)
+    N_pair = (p.M * (p.g * p.a1 + p.h * ax) + product_of_inertia_xz(p) * Omega**2) / lever
     gyro = p.Jky * Omega * 2.0 * V / p.r  # Jky Omega (phi1dot + phi2dot), N m
     split = (p.M * p.h * ay + gyro) / (2.0 * p.l)  # roll balance about the contact line
     return N_pair / 2 + split, N_pair / 2 - split, p.M * p.g - N_pair
 
 
-def wheel_floor_forces(p: Params, V, Omega, Vdot, Omegadot, N1, N2):
+SPLITS = ("equal", "proportional")
+
+
+def wheel_floor_forces(p: Params, V, Omega, Vdot, Omegadot, N1, N2, split: str = "equal"):
     """Floor forces on the wheels in the body frame (Fx1, Fy1, Fx2, Fy2), N, from the motion
-    (see the module docstring); the lateral total is split in proportion to N_k."""
+    (see the module docstring); the lateral total is split equally or in proportion to N_k."""
+    if split not in SPLITS:
+        raise ValueError(f"split {split!r}: one of {SPLITS}")
     ax, ay = accelerations_C1(p, V, Omega, Vdot, Omegadot)
     sum_x = p.M * ax
     diff_x = (p.J1 * Omegadot + p.a * p.M * ay) / p.l
     Fy = p.M * ay
-    Nsum = N1 + N2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        share1 = np.where(Nsum > 0, np.clip(N1, 0, None) / Nsum, 0.5)
+    if split == "equal":
+        share1 = 0.5
+    else:
+        Nsum = N1 + N2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            share1 = np.where(Nsum > 0, np.clip(N1, 0, None) / Nsum, 0.5)
     return (sum_x + diff_x) / 2, Fy * share1, (sum_x - diff_x) / 2, Fy * (1 - share1)
 
 
-def utilisation_ext(p: Params, V, Omega, Vdot, Omegadot):
+def utilisation_ext(p: Params, V, Omega, Vdot, Omegadot, split: str = "equal"):
     """"8-ext": per-wheel friction utilisation sqrt(Fx^2 + Fy^2) / (f N) with the 5-ext loads
     (inf for an unloaded wheel that must carry a force)."""
     N1, N2, _ = normal_forces_ext(p, V, Omega, Vdot, Omegadot)
-    Fx1, Fy1, Fx2, Fy2 = wheel_floor_forces(p, V, Omega, Vdot, Omegadot, N1, N2)
+    Fx1, Fy1, Fx2, Fy2 = wheel_floor_forces(p, V, Omega, Vdot, Omegadot, N1, N2, split)
     out = []
     for Fx, Fy, N in ((Fx1, Fy1, N1), (Fx2, Fy2, N2)):
         F = np.hypot(Fx, Fy)
@@ -81,7 +110,7 @@ def steady_turn(p: Params, radius: float, VOmega):
     return V, V / radius
 
 
-def steady_onsets(p: Params, radius: float, q_max: float = 200.0) -> dict:
+def steady_onsets(p: Params, radius: float, q_max: float = 200.0, split: str = "equal") -> dict:
     """Predicted onsets, as V |Omega| (m/s^2), of a steady left turn of A on a circle of `radius`:
 
     ``eq8_slip`` and ``eq13_liftoff`` (the paper's, independent of the radius),
@@ -91,7 +120,7 @@ def steady_onsets(p: Params, radius: float, q_max: float = 200.0) -> dict:
 
     def util_max(q):
         V, Om = steady_turn(p, radius, q)
-        u1, u2 = utilisation_ext(p, V, Om, 0.0, 0.0)
+        u1, u2 = utilisation_ext(p, V, Om, 0.0, 0.0, split)
         return max(float(u1), float(u2))
 
     def inner_load(q):
@@ -103,10 +132,14 @@ def steady_onsets(p: Params, radius: float, q_max: float = 200.0) -> dict:
     out["ext_liftoff"] = float(brentq(inner_load, 1e-9, q_max)) if inner_load(q_max) < 0 else float("nan")
     hi = out["ext_liftoff"] * (1 - 1e-9) if np.isfinite(out["ext_liftoff"]) else q_max
     out["ext_slip"] = float(brentq(lambda q: util_max(q) - 1.0, 1e-9, hi)) if util_max(hi) > 1 else float("nan")
+    out["ext_slip_wheel"] = out["ext_slip_kind"] = None
     if np.isfinite(out["ext_slip"]):
         V, Om = steady_turn(p, radius, out["ext_slip"])
-        u1, u2 = utilisation_ext(p, V, Om, 0.0, 0.0)
-        out["ext_slip_wheel"] = 1 if u1 >= u2 else 2
-    else:
-        out["ext_slip_wheel"] = None
+        u1, u2 = utilisation_ext(p, V, Om, 0.0, 0.0, split)
+        k = 0 if u1 >= u2 else 1
+        N1, N2, _ = normal_forces_ext(p, V, Om, 0.0, 0.0)
+        F = wheel_floor_forces(p, V, Om, 0.0, 0.0, N1, N2, split)
+        Fx, Fy = F[2 * k], F[2 * k + 1]
+        out["ext_slip_wheel"] = k + 1
+        out["ext_slip_kind"] = "longitudinal_slip" if abs(Fx) > abs(Fy) else "lateral_slip"
     return out

@@ -97,6 +97,22 @@ class RunResult:
             **self.extra,
         }
 
+    @classmethod
+    def read(cls, folder: str | Path) -> RunResult:
+        """Read a run folder written by `write` back."""
+        folder = Path(folder)
+        try:
+            summary = json.loads((folder / "summary.json").read_text())
+            table = pd.read_parquet(folder / "timeseries.parquet")
+        except (OSError, ValueError) as exc:
+            raise UserError(f"{folder}: not a readable run folder ({exc})") from None
+        params = Params.from_dict({k: (math.inf if v == "inf" else v) for k, v in summary["params"].items()})
+        events = [Event(**e) for e in summary["events"]]
+        extra = {k: v for k, v in summary.items()
+                 if k not in ("scenario", "model", "params", "final", "events", "versions")}
+        return cls(summary["scenario"], summary["model"], params,
+                   {c: table[c].to_numpy() for c in table.columns}, events, extra)
+
     def write(self, out_dir: str | Path) -> Path:
         """Write ``timeseries.parquet`` and ``summary.json`` into `out_dir`, all or nothing."""
         with atomic_dir(out_dir) as tmp:

@@ -1,0 +1,99 @@
+"""CI agreement checks: the quick study, run once, must keep the two models in agreement.
+
+These fail when an agreement metric of the extended criteria leaves its tolerance (a change in
+either model broke their agreement), or when the boundary ordering (which onset comes first)
+changes. The paper's own criteria (eqs. 5, 8, 13) are reported, not asserted: their failures are
+findings of the study, explained in docs/validation.md.
+"""
+
+import json
+
+import pandas as pd
+import pytest
+
+from compare.delta_sweep import TIME_MATCH_TOL
+from compare.executor import run_points
+from compare.study import run_study
+
+
+@pytest.fixture(scope="session")
+def study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study") / "quick"
+    summary = run_study(out, quick=True, jobs=2, command="pytest")
+    return out, summary
+
+
+def _verdicts(summary, equation):
+    return [v for v in summary["verdicts"] if v["equation"] == equation]
+
+
+def test_outputs_and_summary_keys(study):
+    out, summary = study
+    on_disk = json.loads((out / "summary.json").read_text())
+    for key in ("verdicts", "boundaries", "gyroscopic", "params", "mujoco_settings", "versions", "command"):
+        assert key in on_disk
+    for v in on_disk["verdicts"]:
+        assert set(v) == {"equation", "scenario", "metric", "value", "tolerance", "unit", "passed"}
+    for b in on_disk["boundaries"]:
+        assert b["mujoco_onset_kind"] in ("lateral_slip", "longitudinal_slip", "liftoff", "none")
+        assert (out / b["series_file"]).exists()
+    for name in ("verdicts", "eq5", "gyroscopic", "delta_sweep", "boundaries", "onsets"):
+        assert (out / "tables" / f"{name}.csv").exists() and (out / "tables" / f"{name}.parquet").exists()
+    for scenario in ("static", "step-steer", "s-curve"):
+        assert (out / "runs" / scenario / "mujoco" / "timeseries.parquet").exists()
+    assert not summary["failures"]
+    assert {"5", "5-ext", "8", "8-ext", "13", "13-ext"} <= {v["equation"] for v in summary["verdicts"]}
+
+
+def test_extended_normal_forces_agree_with_mujoco(study):
+    _, summary = study
+    ext = _verdicts(summary, "5-ext")
+    on_scenarios = [v for v in ext if v["scenario"] in ("step-steer", "s-curve")]
+    assert len(on_scenarios) == 4 and all(v["passed"] for v in ext), ext
+
+
+def test_extended_onsets_agree_with_mujoco(study):
+    _, summary = study
+    for eqn in ("8-ext", "13-ext"):
+        vs = [v for v in _verdicts(summary, eqn) if v["metric"] == "onset_ratio"]
+        assert vs and all(v["passed"] for v in vs), vs
+
+
+def test_boundary_ordering(study):
+    """MuJoCo's first onset is the one the extended criteria predict (kind and wheel), on every ramp."""
+    _, summary = study
+    for b in summary["boundaries"]:
+        assert b["mujoco_onset_kind"] == b["extended_onset_kind"], b
+        if b["extended_onset_kind"] != "liftoff":
+            assert b["mujoco_onset_wheel"] == b["ext_slip_wheel"], b
+    lift = [b for b in summary["boundaries"] if b["family"] == "liftoff"]
+    assert lift and all(b["first_liftoff_VOmega"] for b in lift)  # a real lift-off was reached
+
+
+def test_gyroscopic_terms_consistent_reading_matches_mujoco(study):
+    _, summary = study
+    row = next(r for r in summary["gyroscopic"] if r["scenario"] == "step-steer" and r["metric"] == "Omega_rms_rad_s")
+    assert row["closer"] == "consistent" and row["consistent"] < 0.1 * row["as_printed"]
+
+
+def test_delta_sweep_matches_times_and_trends(study):
+    _, summary = study
+    df = pd.DataFrame(summary["delta_sweep"])
+    target = df["T_s"].median()
+    assert (abs(df["T_s"] - target) <= 2 * TIME_MATCH_TOL).all()
+    for _, g in df.groupby("model"):
+        g = g.sort_values("delta_m")
+        assert g["mean_abs_Delta_m"].is_monotonic_increasing and not g["line_lost"].any()
+
+
+def _maybe_fail(point):
+    if point["x"] == 2:
+        raise RuntimeError("boom")
+    return point["x"] * 10
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_failed_point_is_recorded_and_others_finish(jobs):
+    outs = run_points(_maybe_fail, [{"x": i} for i in range(4)], jobs=jobs, label="t")
+    assert [o.value for o in outs] == [0, 10, None, 30]
+    assert outs[2].error.startswith("RuntimeError: boom")
