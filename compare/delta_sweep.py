@@ -22,8 +22,8 @@ MAX_ITER = 12
 
 
 def factors(quick: bool) -> list[float]:
-    """delta as multiples of the paper's value: 0 .. 10x (11 values; 4 in quick mode)."""
-    return [0.0, 2.5, 5.0, 10.0] if quick else [float(k) for k in range(11)]
+    """delta as multiples of the paper's value: 0 .. 10x (11 values; 3 in quick mode)."""
+    return [0.0, 5.0, 10.0] if quick else [float(k) for k in range(11)]
 
 
 def u0_guess(p: Params, delta: float) -> float:

@@ -27,6 +27,7 @@ from compare.tolerances import EQ5_MAX_TOL, EQ5_RMS_TOL, ONSET_RATIO_TOL
 from diffdrive.errors import UserError
 from diffdrive.params import Params
 from diffdrive.results import RunResult, atomic_dir, versions
+from diffdrive.scenarios import get
 
 RUN_SCENARIOS = ("static", "step-steer", "s-curve")
 MODELS = ("mujoco", "analytic", "analytic-consistent")
@@ -54,24 +55,29 @@ def _describe(pt: dict) -> str:
             f"a = {pt['params'].get('a', 0.15)} m, R = {pt['radius']} m")
 
 
-def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = "diffdrive study") -> dict:
-    """Run the whole study on the paper's parameters into `out_dir`; returns summary.json's content."""
+def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = "diffdrive study",
+              executor: str = "local", scheduler: str | None = None, report: bool = True) -> dict:
+    """Run the whole study on the paper's parameters into `out_dir`; returns summary.json's content.
+
+    Then (report=True) writes the recordings (``recordings/*.rrd``) and the report
+    (``report.md``, ``report.html``) from the folder, as `diffdrive report` would."""
     p = Params()
     t_start = time.perf_counter()
     mode = "quick" if quick else "full"
     print(f"diffdrive study ({mode}, {jobs} job(s)) -> {out_dir}", file=sys.stderr, flush=True)
     stage1 = [{"kind": "run", "scenario": s, "model": m} for s in RUN_SCENARIOS for m in MODELS
               if not (s == "static" and m == "analytic-consistent")]
-    runs = run_points(_work, stage1, jobs, "runs", _describe)
+    pool = {"executor": executor, "scheduler": scheduler} if executor != "local" else {}
+    runs = run_points(_work, stage1, jobs, "runs", _describe, **pool)
     by = {(o.point["scenario"], o.point["model"]): o.value for o in runs if o.ok}
     ref = by.get(("s-curve", "analytic"))
     if ref is None:
         raise UserError("the analytic s-curve run failed; nothing to calibrate the delta sweep against")
     T_target = metrics.traversal_time(ref, ref["x_m"][-1])
     stage2 = [{"kind": "delta", "model": m, "delta": f * p.delta, "T_target": T_target}
-              for f in delta_sweep.factors(quick) for m in ("analytic", "mujoco")]
+              for f in delta_sweep.factors(quick) for m in MODELS]
     stage2 += boundaries.points(quick, p.r)
-    sweeps = run_points(_work, stage2, jobs, "sweeps", _describe)
+    sweeps = run_points(_work, stage2, jobs, "sweeps", _describe, **pool)
     failures = [{"point": o.point, "error": o.error} for o in runs + sweeps if not o.ok]
 
     verdicts, gyro, trajectory, eq5_rows, eq5_series = [], [], [], [], {}
@@ -88,8 +94,10 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
     ramps = [(o.point, o.value) for o in sweeps if o.ok and o.point["kind"] == "ramp"]
     boundary_rows = [v["row"] | {"series_file": f"ramps/ramp{i:02d}.parquet"} for i, (_, v) in enumerate(ramps)]
     verdicts += _onset_verdicts(boundary_rows)
+    ext_curves = extended_curves(p, boundary_rows)
     summary = {
         "mode": mode,
+        "errata": errata(p, gyro, boundary_rows),
         "verdicts": verdicts,
         "boundaries": boundary_rows,
         "gyroscopic": gyro,
@@ -111,7 +119,8 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
         tables = {"verdicts": pd.DataFrame(verdicts), "eq5": pd.DataFrame(eq5_rows),
                   "gyroscopic": pd.DataFrame(gyro), "delta_sweep": pd.DataFrame(delta_rows),
                   "boundaries": pd.DataFrame(boundary_rows),
-                  "onsets": pd.DataFrame([{"ramp": i, **o} for i, (_, v) in enumerate(ramps) for o in v["onsets"]])}
+                  "onsets": pd.DataFrame([{"ramp": i, **o} for i, (_, v) in enumerate(ramps) for o in v["onsets"]]),
+                  "extended_curves": ext_curves, "trajectory": pd.json_normalize(trajectory)}
         (tmp / "tables").mkdir()
         for name, df in tables.items():
             df.to_csv(tmp / "tables" / f"{name}.csv", index=False)
@@ -121,12 +130,86 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
             v["series"].to_parquet(tmp / row["series_file"], index=False)
         summary["wall_s"] = time.perf_counter() - t_start
         (tmp / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2, allow_nan=False))
+    if report:
+        from reports.recording import record_study
+        from reports.report import build_report
+
+        record_study(out_dir)
+        build_report(out_dir)
     passed = sum(v["passed"] for v in verdicts)
     print(f"study written to {out_dir}: {passed}/{len(verdicts)} verdicts passed, {len(failures)} failed point(s), "
           f"{summary['wall_s']:.0f} s", file=sys.stderr)
     if failures:
         raise UserError(f"{len(failures)} point(s) failed (recorded in {out_dir}/summary.json, key 'failures')")
     return summary
+
+
+def extended_curves(p: Params, rows: list[dict]) -> pd.DataFrame:
+    """The extended criteria's steady onsets (8-ext slip, 13-ext lift-off) over turn radii, for
+    every (h, f, a) of the ramps, as points of the (V, |Omega|) plane (Fig. 6)."""
+    from analytic.extended import steady_onsets
+
+    out = []
+    for h, f, a in sorted({(r["h_m"], r["f"], r["a_m"]) for r in rows}):
+        q = p.replace(h=h, f=f, a=a)
+        for radius in np.geomspace(0.3, 5.0, 25):
+            pred = steady_onsets(q, float(radius))
+            for kind in ("ext_slip", "ext_liftoff"):
+                if np.isfinite(pred[kind]):
+                    V = float(np.sqrt(pred[kind] * radius))
+                    out.append({"h_m": h, "f": f, "a_m": a, "radius_m": float(radius), "criterion": kind,
+                                "VOmega_m_s2": pred[kind], "V_m_s": V, "Omega_rad_s": V / radius})
+    return pd.DataFrame(out)
+
+
+def errata(p: Params, gyro: list[dict], rows: list[dict]) -> list[dict]:
+    """The paper's errata and ambiguities the study found, each with numbers computed here."""
+    from analytic import equations as eq
+    from analytic import linear
+
+    N = eq.normal_forces(p, -1.0, 1.0, 0.0)
+    P = eq.normal_forces_printed(p, -1.0, 1.0, 0.0)
+    items = [
+        {"where": "eq. (5)", "what": "r must multiply the whole bracket (the only dimensionally consistent reading); "
+         "r is the centre-of-mass height, so h replaces it (as the paper does itself in eq. 13)",
+         "evidence": "with r on the first term only, the Omegadot term would add 1/s^2 to m/s^2"},
+        {"where": "eqs. (5)-(7)", "what": "for V < 0 the printed bracket has the wrong sign (cos beta >= 0 for all V)",
+         "evidence": f"reversing at V = -1 m/s, Omega = 1 rad/s: printed N1, N2 = {P[0]:.2f}, {P[1]:.2f} N; "
+                     f"rigid-body balance {N[0]:.2f}, {N[1]:.2f} N"},
+        {"where": "eqs. (5)-(7)", "what": "undefined (0/0) at Omega = 0 and for a = 0; the reformulation "
+         "Ns +- (m1+2mk) h (V Omega + a Omegadot) / (2 l) is finite everywhere",
+         "evidence": "tests/test_analytic_equations.py"},
+        {"where": "eq. (8)", "what": "Omegadot a is divided by rho (dimensionally inconsistent); read as "
+         "(m1+2mk) |V Omega + a Omegadot| < f (N1+N2)", "evidence": "dimensional analysis"},
+        {"where": "eq. (10)", "what": "sign(Omega + Omega a) adds a rate to a speed (garbled); eqs. (12)-(13) "
+         "reduce to (m1+2mk) h V |Omega| / (2 l) <= Ns, the N_k = 0 boundary of eq. (5)", "evidence":
+         "tests/test_analytic_equations.py::test_boundaries_12_13_against_the_models_own_normal_forces"},
+    ]
+    for r in gyro:
+        if r["metric"] == "Omega_rms_rad_s":
+            items.append({"where": "eq. (3)", "what": "the Omega^2 and V Omega terms carry m1; with C1 the whole "
+                          "robot's centre of mass (as J and eq. 5 take it) they carry m1 + 2 mk",
+                          "evidence": f"{r['scenario']}: yaw-rate rms difference to MuJoCo {r['as_printed']:.4f} rad/s "
+                                      f"as printed vs {r['consistent']:.5f} rad/s consistent"})
+    items.append({"where": "eq. (4)", "what": "with one wheel at rest the reaction -n c i_k does not keep it at rest; "
+                  "the implementation takes the constraint reaction (equal to -n c i_k when both wheels are at rest)",
+                  "evidence": "docs/model.md, tests/test_analytic_equations.py::test_one_wheel_at_rest_pivots"})
+    dmax = max(linear.critical_sensor_distance(p, V) for V in np.linspace(0.3, 4.5, 43))
+    items.append({"where": "eq. (9)", "what": "proportional line following on this robot is stable only with the "
+                  "sensor bar far ahead of the axle, whatever the gain; the paper gives neither the sensor position "
+                  "nor the unit of k", "evidence": f"Routh-Hurwitz bound d > {dmax:.2f} m at the run's speeds "
+                  "(eq. 3 as printed); we use d = 2 m and k per centimetre (docs/path_sensor_controller.md)"})
+    ratios = [r["eq8_slip_VOmega"] / r["first_slip_VOmega"] for r in rows
+              if r["family"] == "boundary" and r["first_slip_VOmega"]]
+    if ratios:
+        items.append({"where": "eq. (8) / Fig. 6", "what": "eq. (8) ignores the traction forces the inner wheel needs "
+                      "for the yaw moment (m1+2mk) a a_y and how the lateral force splits: real slip comes first, "
+                      "at the inner wheel", "evidence": f"eq. (8) over MuJoCo's first slip: {min(ratios):.2f} to "
+                      f"{max(ratios):.2f} on {len(ratios)} ramps"})
+        items.append({"where": "Fig. 6 text", "what": "'lift-off can happen with h = 0.375 m': on this robot the inner "
+                      "wheel always slips (8-ext) before it lifts while a = 0.15 m", "evidence":
+                      "boundary table: first MuJoCo onset is slip of the inner wheel on every ramp"})
+    return items
 
 
 def _verdict(equation, scenario, metric, value, tolerance, unit, passed=None) -> dict:
@@ -166,10 +249,14 @@ def eq5_on_state_table(p: Params, m: RunResult) -> pd.DataFrame:
 
 def _gyroscopic(scenario: str, m: RunResult, a: RunResult, c: RunResult) -> list[dict]:
     rows = []
-    for metric, fn in (("Omega_rms_rad_s", lambda r: metrics.signal_rms(m, r, "Omega_rad_s")),
-                       ("V_rms_m_s", lambda r: metrics.signal_rms(m, r, "V_m_s")),
-                       ("traversal_time_error_s", lambda r: abs(metrics.traversal_time(r, r["x_m"][-1])
-                                                                - metrics.traversal_time(m, m["x_m"][-1])))):
+    checks = [("Omega_rms_rad_s", lambda r: metrics.signal_rms(m, r, "Omega_rad_s")),
+              ("V_rms_m_s", lambda r: metrics.signal_rms(m, r, "V_m_s"))]
+    if get(scenario).x_stop is not None:
+        x_stop = get(scenario).x_stop
+        checks.append(("traversal_time_error_s", lambda r: abs(metrics.traversal_time(r, x_stop)
+                                                               - metrics.traversal_time(m, x_stop))))
+        checks.append(("mean_abs_Delta_error_m", lambda r: abs(metrics.mean_abs_delta(r) - metrics.mean_abs_delta(m))))
+    for metric, fn in checks:
         va, vc = fn(a), fn(c)
         rows.append({"scenario": scenario, "metric": metric, "as_printed": va, "consistent": vc,
                      "closer": "consistent" if vc < va else "as_printed"})

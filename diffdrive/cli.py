@@ -2,8 +2,11 @@
 
     diffdrive params [--param NAME=VALUE ...] [--params FILE.toml] [--save FILE.toml]
     diffdrive run SCENARIO --model {analytic,mujoco} [--param ...] [--params FILE] [--duration S] --out DIR
-    diffdrive study [--quick] [--out DIR] [--jobs N]
+                  [--rrd FILE]
+    diffdrive study [--quick] [--out DIR] [--jobs N] [--executor {local,dask} --scheduler ADDRESS]
+    diffdrive report DIR [--readme README.md]
     diffdrive mjcf --out robot.xml [--param ...] [--params FILE]
+    diffdrive bench [--json FILE] [--quick]
 
 Errors exit with status 2 and one readable line; set DIFFDRIVE_DEBUG=1 for a traceback.
 """
@@ -62,6 +65,12 @@ def _cmd_run(args) -> None:
     t0 = time.perf_counter()
     result = run_model(p, args.scenario, args.model, args.duration)
     out = result.write(args.out)
+    if args.rrd:
+        from diffdrive import scenarios
+        from reports.recording import record_runs
+
+        record_runs({result.model: result}, args.rrd, path=scenarios.get(args.scenario).path,
+                    title=f"{args.scenario} / {args.model}")
     final = result.final()
     print(f"{args.scenario} / {args.model}: {len(result.t)} rows, t = {final['t_s']:.3f} s, "
           f"x = {final['x_m']:.3f} m, V = {final['V_m_s']:.3f} m/s "
@@ -71,7 +80,23 @@ def _cmd_run(args) -> None:
 def _cmd_study(args) -> None:
     from compare.study import run_study
 
-    run_study(out_dir=Path(args.out), quick=args.quick, jobs=args.jobs, command=" ".join(sys.argv))
+    if args.executor == "dask" and not args.scheduler:
+        raise UserError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
+    run_study(out_dir=Path(args.out), quick=args.quick, jobs=args.jobs, command=" ".join(["diffdrive"] + sys.argv[1:]),
+              executor=args.executor, scheduler=args.scheduler)
+
+
+def _cmd_report(args) -> None:
+    from reports.report import build_report
+
+    out = build_report(Path(args.dir), readme=Path(args.readme) if args.readme else None)
+    print(f"wrote {out['md']} and {out['html']}")
+
+
+def _cmd_bench(args) -> None:
+    from diffdrive.bench import run_bench
+
+    run_bench(args.json, quick=args.quick)
 
 
 def _cmd_mjcf(args) -> None:
@@ -106,13 +131,28 @@ def _parser() -> argparse.ArgumentParser:
     param_args(sp)
     sp.add_argument("--duration", type=float, metavar="S", help="run length in s (default: the scenario's)")
     sp.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    sp.add_argument("--rrd", metavar="FILE", help="also write a rerun recording of the run")
     sp.set_defaults(fn=_cmd_run)
 
     sp = sub.add_parser("study", help="run the validation study (both models, all scenarios)")
     sp.add_argument("--quick", action="store_true", help="reduced sweeps (what CI runs)")
     sp.add_argument("--out", default="runs/latest", metavar="DIR")
-    sp.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N")
+    sp.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N",
+                    help="parallel processes for the sweeps (default: all cores)")
+    sp.add_argument("--executor", choices=("local", "dask"), default="local",
+                    help="where sweep points run: local processes or a Dask cluster")
+    sp.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, with --executor dask")
     sp.set_defaults(fn=_cmd_study)
+
+    sp = sub.add_parser("report", help="rebuild report.md and report.html from a finished study folder")
+    sp.add_argument("dir", metavar="DIR", help="a study folder (diffdrive study --out DIR)")
+    sp.add_argument("--readme", metavar="README.md", help="also refresh the README's generated verdict block")
+    sp.set_defaults(fn=_cmd_report)
+
+    sp = sub.add_parser("bench", help="measure speed ratios (prints a table; not a test)")
+    sp.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+    sp.add_argument("--quick", action="store_true", help="skip the full-study timing")
+    sp.set_defaults(fn=_cmd_bench)
 
     sp = sub.add_parser("mjcf", help="export the MuJoCo model as MJCF XML")
     param_args(sp)

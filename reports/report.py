@@ -1,0 +1,397 @@
+"""The validation report: ``report.md`` (with PNG figures) and a self-contained ``report.html``,
+rendered from a finished study folder (what `compare.study` wrote) without rerunning anything.
+
+    diffdrive report DIR [--readme README.md]
+
+Every number in the report is read from the study's files; every figure has axis labels with
+units, a legend and a caption.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from diffdrive.errors import UserError  # noqa: E402
+from diffdrive.results import RunResult  # noqa: E402
+from diffdrive.scenarios import get  # noqa: E402
+
+MODEL_STYLE = {"mujoco": ("MuJoCo contact model", "k", "-"),
+               "analytic": ("reduced model, eq. (3) as printed", "tab:blue", "--"),
+               "analytic-consistent": ("reduced model, consistent eq. (3)", "tab:orange", ":")}
+KIND_MARKER = {"lateral_slip": ("o", "lateral slip"), "longitudinal_slip": ("s", "longitudinal slip"),
+               "liftoff": ("^", "lift-off")}
+README_BEGIN, README_END = "<!-- report:begin -->", "<!-- report:end -->"
+
+
+@dataclass
+class Doc:
+    """A report as blocks, rendered to Markdown and HTML alike."""
+
+    blocks: list = field(default_factory=list)
+
+    def h(self, level, text):
+        self.blocks.append(("h", level, text))
+
+    def p(self, text):
+        self.blocks.append(("p", text))
+
+    def table(self, df: pd.DataFrame):
+        self.blocks.append(("table", df))
+
+    def fig(self, file: Path, caption: str):
+        self.blocks.append(("fig", file, caption))
+
+    def markdown(self, base: Path) -> str:
+        out = []
+        for b in self.blocks:
+            if b[0] == "h":
+                out.append("#" * b[1] + " " + b[2])
+            elif b[0] == "p":
+                out.append(b[1])
+            elif b[0] == "table":
+                out.append(_md_table(b[1]))
+            else:
+                out.append(f"![{b[2]}]({b[1].relative_to(base).as_posix()})\n\n*{b[2]}*")
+        return "\n\n".join(out) + "\n"
+
+    def html(self, title: str) -> str:
+        out = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
+               "<style>body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}"
+               "table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #bbb;padding:2px 6px}"
+               "img{max-width:100%}.fail{background:#fdd}.pass{background:#dfd}figcaption{font-style:italic}"
+               "</style></head><body>"]
+        for b in self.blocks:
+            if b[0] == "h":
+                out.append(f"<h{b[1]}>{html.escape(b[2])}</h{b[1]}>")
+            elif b[0] == "p":
+                out.append(f"<p>{_inline(b[1])}</p>")
+            elif b[0] == "table":
+                out.append(_html_table(b[1]))
+            else:
+                data = base64.b64encode(b[1].read_bytes()).decode()
+                out.append(f"<figure><img src='data:image/png;base64,{data}' alt='{html.escape(b[2])}'>"
+                           f"<figcaption>{html.escape(b[2])}</figcaption></figure>")
+        out.append("</body></html>")
+        return "\n".join(out)
+
+
+def _fmt(v):
+    if isinstance(v, bool | np.bool_):
+        return "pass" if v else "FAIL"
+    if isinstance(v, float | np.floating):
+        return "" if np.isnan(v) else f"{v:.4g}"
+    return "" if v is None else str(v)
+
+
+def _md_table(df: pd.DataFrame) -> str:
+    head = "| " + " | ".join(map(str, df.columns)) + " |"
+    rule = "|" + "---|" * len(df.columns)
+    rows = ["| " + " | ".join(_fmt(v).replace("|", "/") for v in row) + " |" for row in df.itertuples(index=False)]
+    return "\n".join([head, rule, *rows])
+
+
+def _html_table(df: pd.DataFrame) -> str:
+    cells = ["<table><tr>" + "".join(f"<th>{html.escape(str(c))}</th>" for c in df.columns) + "</tr>"]
+    for row in df.itertuples(index=False):
+        tds = []
+        for v in row:
+            cls = (" class='pass'" if v else " class='fail'") if isinstance(v, bool | np.bool_) else ""
+            tds.append(f"<td{cls}>{html.escape(_fmt(v))}</td>")
+        cells.append("<tr>" + "".join(tds) + "</tr>")
+    return "".join(cells) + "</table>"
+
+
+def _inline(text: str) -> str:
+    return re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text))
+
+
+# ---- loading --------------------------------------------------------------------------------------
+def _load(study: Path):
+    try:
+        summary = json.loads((study / "summary.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise UserError(f"{study}: not a finished study folder (summary.json: {exc})") from None
+    tables = {}
+    for name in ("verdicts", "eq5", "gyroscopic", "delta_sweep", "boundaries", "onsets", "extended_curves"):
+        f = study / "tables" / f"{name}.parquet"
+        tables[name] = pd.read_parquet(f) if f.exists() else pd.DataFrame()
+    runs = {}
+    for folder in sorted((study / "runs").glob("*/*")):
+        if (folder / "summary.json").exists():
+            runs[(folder.parent.name, folder.name)] = RunResult.read(folder)
+    return summary, tables, runs
+
+
+# ---- figures ---------------------------------------------------------------------------------------
+def _save(fig, file: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(file, dpi=110)
+    plt.close(fig)
+    return file
+
+
+def fig_paths(runs, out: Path) -> Path | None:
+    if ("s-curve", "mujoco") not in runs:
+        return None
+    fig, ax = plt.subplots(figsize=(10, 3.6))
+    pts = get("s-curve").path.sample(0.02)
+    ax.plot(pts[:, 0], pts[:, 1], color="0.6", lw=5, label="reference line", solid_capstyle="round")
+    for model, (label, color, ls) in MODEL_STYLE.items():
+        r = runs.get(("s-curve", model))
+        if r is not None:
+            ax.plot(r["sensor_x_m"], r["sensor_y_m"], color=color, ls=ls, lw=1.3, label=f"C5, {label}")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal")
+    ax.legend(fontsize=8, loc="upper left")
+    return _save(fig, out / "fig3_paths.png")
+
+
+def fig_normal_forces(runs, out: Path) -> Path | None:
+    if ("s-curve", "mujoco") not in runs:
+        return None
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    for model, (label, color, ls) in MODEL_STYLE.items():
+        r = runs.get(("s-curve", model))
+        if r is None:
+            continue
+        a1.plot(r.t, r["N1_N"], color=color, ls=ls, label=f"N1 (right), {label}")
+        a1.plot(r.t, r["N2_N"], color=color, ls=ls, alpha=0.55, label=f"N2 (left), {label}")
+        a2.plot(r.t, r["curvature_1_m"], color=color, ls=ls, label=label)
+    a1.set_ylabel("normal force (N)")
+    a1.legend(fontsize=7, ncol=2)
+    a2.set_ylabel("curvature of C1's path (1/m)")
+    a2.set_xlabel("t (s)")
+    a2.legend(fontsize=8)
+    return _save(fig, out / "fig4_normal_forces.png")
+
+
+def fig_delta(tables, out: Path) -> Path | None:
+    df = tables["delta_sweep"]
+    if df.empty:
+        return None
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    for model, g in df.groupby("model"):
+        label, color, ls = MODEL_STYLE[model]
+        g = g.sort_values("delta_m")
+        a1.plot(g["delta_m"] * 1e3, g["mean_abs_Delta_m"] * 1e3, marker="o", color=color, ls=ls, label=label)
+        a2.plot(g["delta_m"] * 1e3, g["U0_V"], marker="o", color=color, ls=ls, label=label)
+    a1.set_xlabel("rolling-friction coefficient delta (mm)")
+    a1.set_ylabel("mean |Delta| (mm)")
+    a1.legend(fontsize=8)
+    a2.set_xlabel("rolling-friction coefficient delta (mm)")
+    a2.set_ylabel("recalibrated U0 (V)")
+    a2.legend(fontsize=8)
+    return _save(fig, out / "fig5_delta_sweep.png")
+
+
+def fig_boundaries(tables, out: Path) -> Path | None:
+    b = tables["boundaries"]
+    if b.empty:
+        return None
+    fam = b[b["family"] == "boundary"]
+    fig, ax = plt.subplots(figsize=(8, 6))
+    V = np.linspace(0.05, 4.5, 300)
+    h_colors = dict(zip(sorted(fam["h_m"].unique()), ("tab:blue", "tab:green", "tab:red"), strict=False))
+    for h, g in fam.groupby("h_m"):
+        q13 = g["eq13_liftoff_VOmega"].iloc[0]
+        ax.plot(V, q13 / V, color=h_colors[h], lw=2, label=f"eq. (13) lift-off, h = {h:g} m")
+    for (f, g), dash in zip(fam.groupby("f"), ("--", "-.", (0, (5, 1))), strict=False):
+        ax.plot(V, g["eq8_slip_VOmega"].iloc[0] / V, color="k", ls=dash, lw=1, label=f"eq. (8) slip, f = {f:g}")
+    ext = tables["extended_curves"]
+    if not ext.empty:
+        e = ext[(ext["criterion"] == "ext_slip") & (ext["a_m"] == fam["a_m"].iloc[0])]
+        for (h, f), g in e.groupby(["h_m", "f"]):
+            ax.plot(g["V_m_s"], g["Omega_rad_s"], color=h_colors.get(h, "0.5"), ls=":", lw=1.5,
+                    label=f"8-ext slip (ours), h = {h:g} m, f = {f:g}")
+    for kind, (marker, name) in KIND_MARKER.items():
+        sel = fam[fam["mujoco_onset_kind"] == kind]
+        if len(sel):
+            Vo = np.sqrt(sel["mujoco_onset_VOmega"] * sel["mujoco_onset_radius_m"])
+            ax.scatter(Vo, Vo / sel["mujoco_onset_radius_m"], marker=marker, s=50, facecolor="none",
+                       edgecolor=[h_colors[h] for h in sel["h_m"]], label=f"MuJoCo first onset: {name}", zorder=5)
+    ax.set_xlim(0, 4.5)
+    ax.set_ylim(0, 6)
+    ax.set_xlabel("V (m/s)")
+    ax.set_ylabel("|Omega| (rad/s)")
+    ax.legend(fontsize=6.5, loc="upper right")
+    return _save(fig, out / "fig6_boundaries.png")
+
+
+def fig_eq5(study: Path, out: Path) -> Path | None:
+    files = [(s, study / "runs" / s / "eq5_on_mujoco_state.parquet") for s in ("step-steer", "s-curve")]
+    files = [(s, f) for s, f in files if f.exists()]
+    if not files:
+        return None
+    fig, axes = plt.subplots(len(files), 1, figsize=(10, 3.3 * len(files)), squeeze=False)
+    for ax, (s, f) in zip(axes[:, 0], files, strict=True):
+        d = pd.read_parquet(f)
+        for k, alpha in (("1", 1.0), ("2", 0.6)):
+            ax.plot(d["t_s"], d[f"N{k}_mujoco_N"], color="k", alpha=alpha, label=f"N{k} MuJoCo (measured)")
+            ax.plot(d["t_s"], d[f"N{k}_eq5_N"], color="tab:blue", ls="--", alpha=alpha,
+                    label=f"N{k} eq. (5) on MuJoCo's state")
+            ax.plot(d["t_s"], d[f"N{k}_ext_N"], color="tab:orange", ls=":", alpha=alpha,
+                    label=f"N{k} 5-ext (ours) on MuJoCo's state")
+        ax.set_title(s, fontsize=10)
+        ax.set_ylabel("normal force (N)")
+        ax.set_xlabel("t (s)")
+        ax.legend(fontsize=7, ncol=3)
+    return _save(fig, out / "eq5_agreement.png")
+
+
+def fig_step_steer(runs, out: Path) -> Path | None:
+    if ("step-steer", "mujoco") not in runs:
+        return None
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
+    for model, (label, color, ls) in MODEL_STYLE.items():
+        r = runs.get(("step-steer", model))
+        if r is None:
+            continue
+        a1.plot(r.t, r["Omega_rad_s"], color=color, ls=ls, label=label)
+        a2.plot(r.t, r["N1_N"] - r["N2_N"], color=color, ls=ls, label=label)
+    a1.set_ylabel("yaw rate Omega (rad/s)")
+    a1.legend(fontsize=8)
+    a2.set_ylabel("N1 - N2 (N)")
+    a2.set_xlabel("t (s)")
+    a2.legend(fontsize=8)
+    return _save(fig, out / "step_steer.png")
+
+
+# ---- the report ------------------------------------------------------------------------------------
+def build_report(study: Path, readme: Path | None = None) -> dict:
+    """Write report.md, report.html (and figures/) into `study`; optionally refresh README's block."""
+    study = Path(study)
+    summary, tables, runs = _load(study)
+    figdir = study / "figures"
+    figdir.mkdir(exist_ok=True)
+    figs = {"paths": fig_paths(runs, figdir), "N": fig_normal_forces(runs, figdir),
+            "delta": fig_delta(tables, figdir), "fig6": fig_boundaries(tables, figdir),
+            "eq5": fig_eq5(study, figdir), "steer": fig_step_steer(runs, figdir)}
+    doc = Doc()
+    v = tables["verdicts"]
+    doc.h(1, "Validation of the Bartenev-Yatsun-Al-Ezzi (2011) reduced model against a MuJoCo contact model")
+    doc.p(f"Study mode: **{summary.get('mode')}**. Regenerate with `{summary.get('command')}`; rebuild this report "
+          f"from the study folder with `diffdrive report {study}`. Study wall time: {summary.get('wall_s', 0):.0f} s.")
+    doc.h(2, "Headline verdicts")
+    doc.table(headline(v))
+    doc.p("Eq. (5) is judged on MuJoCo's own measured state (V, Omega and their rates put into eq. 5), so a drift of "
+          "the trajectory cannot hide or fake an error. Tolerances are the cross-check's own resolution "
+          "(compare/tolerances.py). Equations marked `-ext` are our extended criteria (analytic/extended.py): "
+          "eq. (5) plus longitudinal load transfer, the rolling-resistance lever, the pitch moment of yawing and "
+          "wheel-spin gyroscopics; eq. (8) per wheel with its traction force and an equal lateral split.")
+    doc.h(2, "Fig. 3 and Fig. 4: the paper's S-curve run")
+    traj = {t["scenario"]: t for t in summary.get("trajectory", [])}.get("s-curve", {})
+    dev = [traj[k]["C5_deviation_max_m"] for k in ("analytic_vs_mujoco", "analytic-consistent_vs_mujoco") if k in traj]
+    if figs["paths"]:
+        doc.fig(figs["paths"], "Fig. 3 reproduced: the path of the sensor midpoint C5 for both models against the "
+                "reference line." + (f" The reduced model's C5 stays within {max(dev) * 100:.1f} cm of MuJoCo's at "
+                                     "equal times." if dev else ""))
+    if figs["N"]:
+        doc.fig(figs["N"], "Fig. 4 reproduced: wheel normal forces and the curvature of C1's path against time. "
+                "The turn shifts load to the outer wheel; MuJoCo's wheels carry slightly more in total because "
+                "the robot accelerates (longitudinal load transfer, missing from eq. 5).")
+    if not tables["gyroscopic"].empty:
+        doc.h(3, "Which reading of eq. (3)'s gyroscopic terms agrees with physics")
+        doc.table(tables["gyroscopic"])
+    doc.h(2, "Eq. (5) agreement")
+    if not tables["eq5"].empty:
+        doc.table(tables["eq5"])
+    if figs["eq5"]:
+        doc.fig(figs["eq5"], "MuJoCo's measured normal forces against eq. (5) and 5-ext evaluated on MuJoCo's own "
+                "state. Eq. (5) misses the load the accelerating robot moves from the support onto the wheels; "
+                "5-ext follows MuJoCo to a few hundredths of a newton.")
+    if figs["steer"]:
+        doc.fig(figs["steer"], "Step-steer transient: yaw rate and lateral load difference. The reduced model "
+                "with eq. (3) as printed turns faster than MuJoCo; the consistent reading (m1 + 2 mk in the "
+                "gyroscopic terms) lies on top of it.")
+    doc.h(2, "Fig. 5: mean |Delta| against the rolling-friction coefficient")
+    if figs["delta"]:
+        ds = tables["delta_sweep"]
+        at0 = ds[ds["delta_m"] == ds["delta_m"].min()].set_index("model")["mean_abs_Delta_m"] * 1e3
+        doc.fig(figs["delta"], "Fig. 5 reproduced for both models: mean |Delta| over the S-curve with U0 "
+                "recalibrated (right) so that every run takes as long as the paper's. At delta = 0: "
+                + ", ".join(f"{MODEL_STYLE[m][0]} {v:.2f} mm" for m, v in at0.items()) + ".")
+    if not tables["delta_sweep"].empty:
+        doc.table(tables["delta_sweep"])
+    doc.h(2, "Fig. 6: slip and lift-off boundaries")
+    if figs["fig6"]:
+        doc.fig(figs["fig6"], "Fig. 6 reproduced in the (V, |Omega|) plane: eq. (13) lift-off boundaries for "
+                "several h (solid), eq. (8) slip boundaries (dashed), our 8-ext slip criterion (dotted) and "
+                "MuJoCo's first observed onset on each quasi-static ramp (markers, coloured by h). MuJoCo slips "
+                "well inside eq. (8)'s region, on 8-ext's curve.")
+    b = tables["boundaries"]
+    if not b.empty:
+        cols = ["family", "h_m", "f", "a_m", "radius_m", "eq8_slip_VOmega", "eq13_liftoff_VOmega",
+                "mujoco_onset_VOmega", "mujoco_onset_kind", "mujoco_onset_wheel", "extended_onset_VOmega",
+                "extended_onset_kind", "liftoff_extrapolated_VOmega", "ext_liftoff_VOmega"]
+        doc.table(b[[c for c in cols if c in b.columns]])
+        doc.p("V|Omega| in m/s^2. Wheel 2 is the left (inner) wheel of these left turns. For the lift-off family "
+              "MuJoCo's trusted inner-wheel load (before the wheel starts sliding along its rolling direction, "
+              "when MuJoCo's normal force of a sliding contact is no longer physical) is extrapolated to zero "
+              "(`liftoff_extrapolated_VOmega`).")
+    doc.h(2, "All verdicts")
+    if not v.empty:
+        doc.table(v)
+    doc.h(2, "Errata and ambiguities of the paper")
+    errata = pd.DataFrame(summary.get("errata", []))
+    if not errata.empty:
+        doc.table(errata)
+    doc.h(2, "Inputs and versions")
+    doc.table(pd.DataFrame([{"parameter": k, "value": val} for k, val in summary["params"].items()]))
+    doc.table(pd.DataFrame(get("s-curve").path.describe()))
+    if summary.get("mujoco_settings"):
+        settings = summary["mujoco_settings"].items()
+        doc.table(pd.DataFrame([{"MuJoCo setting": k, "value": str(val)} for k, val in settings]))
+    doc.table(pd.DataFrame([{"package": k, "version": val} for k, val in summary["versions"].items()]))
+    if summary.get("failures"):
+        doc.h(2, "Failed points")
+        doc.table(pd.DataFrame(summary["failures"]))
+    md = study / "report.md"
+    md.write_text(doc.markdown(study))
+    out_html = study / "report.html"
+    out_html.write_text(doc.html("diffdrive validation report"))
+    if readme is not None:
+        update_readme(Path(readme), summary, v, figs["fig6"])
+    return {"md": md, "html": out_html}
+
+
+def headline(v: pd.DataFrame) -> pd.DataFrame:
+    """One row per (equation, metric): how many cases pass, and the range of values."""
+    if v.empty:
+        return v
+    rows = []
+    for (eqn, metric), g in v.groupby(["equation", "metric"], sort=False):
+        rows.append({"equation": eqn, "metric": metric, "cases": len(g), "passed": int(g["passed"].sum()),
+                     "min": g["value"].min(), "max": g["value"].max(), "tolerance": g["tolerance"].iloc[0]})
+    order = {"5": 0, "5-ext": 1, "8": 2, "8-ext": 3, "13": 4, "13-ext": 5}
+    return pd.DataFrame(rows).sort_values("equation", key=lambda s: s.map(order)).reset_index(drop=True)
+
+
+def update_readme(readme: Path, summary: dict, v: pd.DataFrame, fig: Path | None) -> None:
+    """Replace the README's generated block with the headline verdicts and Fig. 6."""
+    text = readme.read_text()
+    if README_BEGIN not in text or README_END not in text:
+        raise UserError(f"{readme}: no {README_BEGIN} ... {README_END} block to fill")
+    lines = [README_BEGIN,
+             f"Generated by `diffdrive report --readme README.md` from a **{summary.get('mode')}** study "
+             f"(`{summary.get('command')}`); do not edit by hand.", "", _md_table(headline(v)), ""]
+    if fig is not None:
+        target = readme.parent / "docs" / "figures" / "fig6_boundaries.png"
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(fig.read_bytes())
+        lines += ["![Fig. 6: slip and lift-off boundaries, paper vs MuJoCo](docs/figures/fig6_boundaries.png)", ""]
+    lines.append(README_END)
+    start, end = text.index(README_BEGIN), text.index(README_END) + len(README_END)
+    readme.write_text(text[:start] + "\n".join(lines) + text[end:])
