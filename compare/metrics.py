@@ -62,8 +62,9 @@ def on_grid(res: RunResult, column: str, t: np.ndarray) -> np.ndarray:
     return np.interp(t, res["t_s"], res[column])
 
 
-def trajectory_metrics(a: RunResult, b: RunResult) -> dict:
-    """C5's path deviation between two runs at equal times, mean abs(Delta), traversal times."""
+def trajectory_metrics(a: RunResult, b: RunResult, x_stop: float | None = None) -> dict:
+    """C5's path deviation between two runs at equal times, mean abs(Delta), traversal times (to
+    `x_stop` if given, else the runs' lengths)."""
     t_end = min(a.t[-1], b.t[-1])
     t = np.linspace(0.0, t_end, 2001)
     dx = on_grid(a, "sensor_x_m", t) - on_grid(b, "sensor_x_m", t)
@@ -72,7 +73,7 @@ def trajectory_metrics(a: RunResult, b: RunResult) -> dict:
         "C5_deviation_max_m": float(np.max(np.hypot(dx, dy))),
         "C5_deviation_rms_m": float(np.sqrt(np.mean(dx**2 + dy**2))),
         "mean_abs_Delta_m": [mean_abs_delta(a), mean_abs_delta(b)],
-        "traversal_time_s": [traversal_time(a, a["x_m"][-1]), traversal_time(b, b["x_m"][-1])],
+        "traversal_time_s": [traversal_time(r, x_stop) if x_stop is not None else float(r.t[-1]) for r in (a, b)],
     }
 
 

@@ -88,7 +88,8 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
         eq5_rows += _eq5(p, scenario, m, a, verdicts)
         eq5_series[scenario] = eq5_on_state_table(p, m)
         gyro += _gyroscopic(scenario, m, a, c)
-        trajectory.append({"scenario": scenario, **{f"{k}_vs_mujoco": metrics.trajectory_metrics(m, r)
+        x_stop = get(scenario).x_stop
+        trajectory.append({"scenario": scenario, **{f"{k}_vs_mujoco": metrics.trajectory_metrics(m, r, x_stop)
                                                      for k, r in (("analytic", a), ("analytic-consistent", c))}})
     delta_rows = [o.value for o in sweeps if o.ok and o.point["kind"] == "delta"]
     ramps = [(o.point, o.value) for o in sweeps if o.ok and o.point["kind"] == "ramp"]

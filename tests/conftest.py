@@ -16,3 +16,13 @@ def s_curve_reference(paper):
     from analytic.reference import simulate
 
     return simulate(paper, get("s-curve"))
+
+
+@pytest.fixture(scope="session")
+def study(tmp_path_factory):
+    """The quick study (with its report and recordings), run once for every test that reads it."""
+    from compare.study import run_study
+
+    out = tmp_path_factory.mktemp("study") / "quick"
+    summary = run_study(out, quick=True, jobs=2, command="pytest")
+    return out, summary

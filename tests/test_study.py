@@ -13,14 +13,6 @@ import pytest
 
 from compare.delta_sweep import TIME_MATCH_TOL
 from compare.executor import run_points
-from compare.study import run_study
-
-
-@pytest.fixture(scope="session")
-def study(tmp_path_factory):
-    out = tmp_path_factory.mktemp("study") / "quick"
-    summary = run_study(out, quick=True, jobs=2, command="pytest")
-    return out, summary
 
 
 def _verdicts(summary, equation):
