@@ -59,6 +59,19 @@ def _cmd_params(args) -> None:
 
 
 def _cmd_run(args) -> None:
+    from compare.sweeps import SWEEPS
+
+    if args.scenario in SWEEPS:  # a sweep of the study, on the paper's parameters
+        if args.param or args.params or args.duration is not None or args.rrd:
+            raise UserError(f"{args.scenario} runs on the paper's parameters: --param, --params, --duration "
+                            "and --rrd do not apply (use the study's tables or its recordings)")
+        from compare.sweeps import run_sweep
+
+        t0 = time.perf_counter()
+        table = run_sweep(args.scenario, args.model, args.out, quick=args.quick, jobs=args.jobs)
+        print(f"{args.scenario} / {args.model}: {len(table)} points ({time.perf_counter() - t0:.1f} s wall) "
+              f"-> {args.out}/sweep.parquet, summary.json")
+        return
     p = load_params(args)
     if args.duration is not None and not args.duration > 0:
         raise UserError(f"--duration {args.duration}: must be > 0 s")
@@ -125,13 +138,17 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--save", metavar="FILE.toml", help="also write the set as TOML")
     sp.set_defaults(fn=_cmd_params)
 
+    from compare.sweeps import SWEEPS
+
     sp = sub.add_parser("run", help="run one scenario with one model")
-    sp.add_argument("scenario", help="one of: " + ", ".join(SCENARIOS))
+    sp.add_argument("scenario", help="one of: " + ", ".join(list(SCENARIOS) + list(SWEEPS)))
     sp.add_argument("--model", choices=MODELS, default="analytic")
     param_args(sp)
     sp.add_argument("--duration", type=float, metavar="S", help="run length in s (default: the scenario's)")
     sp.add_argument("--out", required=True, metavar="DIR", help="output folder")
     sp.add_argument("--rrd", metavar="FILE", help="also write a rerun recording of the run")
+    sp.add_argument("--quick", action="store_true", help="sweeps only: the study's reduced sweep")
+    sp.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N", help="sweeps only: processes")
     sp.set_defaults(fn=_cmd_run)
 
     sp = sub.add_parser("study", help="run the validation study (both models, all scenarios)")

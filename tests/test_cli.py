@@ -75,3 +75,19 @@ def test_readme_test_command_is_what_ci_runs():
     ci = (ROOT / ".ci" / "run").read_text()
     command = next(line.strip() for line in ci.splitlines() if "pytest" in line and not line.startswith("#"))
     assert command in readme
+
+
+def test_run_with_recording(tmp_path):
+    rrd = tmp_path / "run.rrd"
+    assert main(["run", "straight", "--duration", "0.3", "--out", str(tmp_path / "r"), "--rrd", str(rrd)]) == 0
+    assert rrd.stat().st_size > 1000
+
+
+def test_sweep_scenario_runs_alone(tmp_path):
+    out = tmp_path / "lift"
+    assert main(["run", "liftoff", "--model", "analytic", "--quick", "--jobs", "1", "--out", str(out)]) == 0
+    df = pd.read_parquet(out / "sweep.parquet")
+    assert len(df) == 1 and df["ext_slip_kind"].iloc[0] == "lateral_slip"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"] == "liftoff" and summary["model"] == "analytic" and not summary["failures"]
+    assert main(["run", "liftoff", "--param", "h=0.3", "--out", str(tmp_path / "x")]) == 2

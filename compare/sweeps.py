@@ -1,0 +1,68 @@
+"""The study's sweep scenarios, runnable alone: `diffdrive run delta-sweep|boundary-map|liftoff`.
+
+A sweep run writes ``DIR/sweep.parquet`` (one row per point; for the boundary scenarios the rows
+of ``tables/boundaries``, for the delta sweep those of ``tables/delta_sweep``) and
+``DIR/summary.json`` with ``scenario, model, params, rows, failures, versions`` (docs/schema.md).
+"""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+
+from compare import boundaries, delta_sweep, runners
+from compare.executor import run_points
+from diffdrive.errors import UserError
+from diffdrive.params import Params
+from diffdrive.results import atomic_dir, versions
+
+SWEEPS = ("delta-sweep", "boundary-map", "liftoff")
+
+
+def _analytic_prediction(point: dict) -> dict:
+    """The reduced model's side of a ramp: its closed-form onsets (no simulation needed)."""
+    p = Params().replace(**point["params"])
+    _, pred = runners.ramp_for(p, point["radius"])
+    return {"family": point["family"], "h_m": p.h, "f": p.f, "a_m": p.a, "radius_m": point["radius"],
+            "eq8_slip_VOmega": pred["eq8_slip"], "eq13_liftoff_VOmega": pred["eq13_liftoff"],
+            "ext_slip_VOmega": pred["ext_slip"], "ext_slip_kind": pred["ext_slip_kind"],
+            "ext_slip_wheel": pred["ext_slip_wheel"], "ext_liftoff_VOmega": pred["ext_liftoff"]}
+
+
+def _boundary_row(point: dict) -> dict:
+    return boundaries.evaluate(point)["row"]
+
+
+def run_sweep(name: str, model: str, out_dir, quick: bool = False, jobs: int = 1) -> pd.DataFrame:
+    """Run one sweep scenario with one model (delta-sweep: U0 recalibrated against the paper-delta
+    analytic run, as in the study) and write it to `out_dir`."""
+    p = Params()
+    if name == "delta-sweep":
+        ref = runners.run("analytic", p, runners.get("s-curve"))
+        from compare.metrics import traversal_time
+
+        target = traversal_time(ref, ref["x_m"][-1])
+        points = [{"kind": "delta", "model": model, "delta": f * p.delta, "T_target": target}
+                  for f in delta_sweep.factors(quick)]
+        fn = delta_sweep.point
+    elif name in ("boundary-map", "liftoff"):
+        family = "boundary" if name == "boundary-map" else "liftoff"
+        points = [pt for pt in boundaries.points(quick, p.r) if pt["family"] == family]
+        fn = _boundary_row if model == "mujoco" else _analytic_prediction
+    else:
+        raise UserError(f"unknown sweep {name!r}; known: {', '.join(SWEEPS)}")
+    outcomes = run_points(fn, points, jobs, name)
+    rows = [o.value for o in outcomes if o.ok]
+    failures = [{"point": o.point, "error": o.error} for o in outcomes if not o.ok]
+    table = pd.DataFrame(rows)
+    with atomic_dir(out_dir) as tmp:
+        table.to_parquet(tmp / "sweep.parquet", index=False)
+        summary = {"scenario": name, "model": model, "params": p.to_dict(), "rows": rows, "failures": failures,
+                   "versions": versions()}
+        from compare.study import _jsonable
+
+        (tmp / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2, allow_nan=False))
+    if failures:
+        raise UserError(f"{len(failures)} of {len(points)} point(s) failed (recorded in {out_dir}/summary.json)")
+    return table
