@@ -1,8 +1,17 @@
-"""Running many independent points (sweeps) in parallel processes, with progress and failures kept.
+"""Running many independent points (sweeps) in parallel, with progress and failures kept.
 
 `run_points(fn, points, jobs)` calls the module-level function `fn(point)` for every point (a
 picklable dict) and returns one `Outcome` per point, in input order. A point that raises is
 reported on stderr and recorded with its error; the other points still finish.
+
+Executors (``executor=``):
+
+* ``"local"`` (default): `jobs` local processes (``jobs=1``: in this process, no pool);
+* ``"dask"``: the workers of a running Dask distributed cluster at ``scheduler`` (e.g.
+  ``tcp://10.0.0.5:8786``, started with ``dask scheduler`` and ``dask worker ADDRESS``; see
+  ``docs/performance.md``). Every worker needs this project installed (same versions: the
+  results are then identical to a local run's). `jobs` does not apply: the cluster's workers
+  and threads set the parallelism.
 """
 
 from __future__ import annotations
@@ -16,6 +25,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from diffdrive.errors import UserError
+
+EXECUTORS = ("local", "dask")
+# s: how long to wait for the scheduler to answer and for its first worker to show up
+DASK_CONNECT_TIMEOUT_S = 5.0
 
 
 @dataclass
@@ -41,11 +54,20 @@ def _timed(fn, point):
         return None, f"{type(exc).__name__}: {exc} (at {tb.filename}:{tb.lineno})", time.perf_counter() - t0
 
 
+def _default_describe(pt: dict) -> str:
+    return ", ".join(f"{k}={v}" for k, v in pt.items())
+
+
 def run_points(fn: Callable[[dict], Any], points: list[dict], jobs: int = 1, label: str = "sweep",
-               describe: Callable[[dict], str] = lambda pt: ", ".join(f"{k}={v}" for k, v in pt.items())
-               ) -> list[Outcome]:
+               describe: Callable[[dict], str] = _default_describe, executor: str = "local",
+               scheduler: str | None = None) -> list[Outcome]:
+    """Run `fn` on every point; one `Outcome` per point, in input order (see the module doc)."""
+    if executor not in EXECUTORS:
+        raise UserError(f"--executor {executor}: must be one of {', '.join(EXECUTORS)}")
     if jobs < 1:
         raise UserError(f"--jobs {jobs}: must be >= 1")
+    if executor == "local" and scheduler is not None:
+        raise UserError("--scheduler is only used with --executor dask")
     outcomes = [Outcome(pt) for pt in points]
     n = len(points)
 
@@ -54,6 +76,9 @@ def run_points(fn: Callable[[dict], Any], points: list[dict], jobs: int = 1, lab
         state = "ok" if o.ok else f"FAILED: {o.error}"
         print(f"  [{label} {k}/{n}] {describe(o.point)}: {state} ({o.wall_s:.1f} s)", file=sys.stderr, flush=True)
 
+    if executor == "dask":
+        _run_dask(fn, points, outcomes, report, scheduler)
+        return outcomes
     if jobs == 1 or n <= 1:
         for k, (i, pt) in enumerate(enumerate(points), 1):
             outcomes[i].value, outcomes[i].error, outcomes[i].wall_s = _timed(fn, pt)
@@ -69,3 +94,46 @@ def run_points(fn: Callable[[dict], Any], points: list[dict], jobs: int = 1, lab
                 outcomes[i].error = f"worker failed: {type(exc).__name__}: {exc}"
             report(i, k)
     return outcomes
+
+
+def dask_client(scheduler: str | None, timeout_s: float = DASK_CONNECT_TIMEOUT_S):
+    """A `distributed.Client` on `scheduler` with at least one worker, or a UserError within
+    about `timeout_s` (dask not installed, no address, scheduler unreachable, no worker)."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise UserError("--executor dask needs Dask distributed: pip install 'dask[distributed]' "
+                        "(on this machine and on every worker)") from None
+    if not scheduler:
+        raise UserError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
+    try:
+        client = Client(scheduler, timeout=timeout_s, set_as_default=False)
+    except Exception as exc:  # OSError, TimeoutError, ValueError (bad address) ...
+        raise UserError(f"dask scheduler {scheduler}: cannot connect within {timeout_s:g} s "
+                        f"({type(exc).__name__}: {exc})") from None
+    try:
+        client.wait_for_workers(1, timeout=timeout_s)
+    except Exception:
+        client.close()
+        raise UserError(f"dask scheduler {scheduler}: no worker connected within {timeout_s:g} s "
+                        "(start one with: dask worker " + scheduler + ")") from None
+    return client
+
+
+def _run_dask(fn, points, outcomes, report, scheduler) -> None:
+    client = dask_client(scheduler)
+    try:
+        from distributed import as_completed as dask_completed
+
+        # pure=False: equal points are still separate tasks (each its own Outcome)
+        futures = [client.submit(_timed, fn, pt, pure=False) for pt in points]
+        index = {f.key: i for i, f in enumerate(futures)}
+        for k, fut in enumerate(dask_completed(futures, loop=client.loop), 1):
+            i = index[fut.key]
+            try:
+                outcomes[i].value, outcomes[i].error, outcomes[i].wall_s = fut.result()
+            except Exception as exc:  # the task could not run (worker died, unpicklable result ...)
+                outcomes[i].error = f"worker failed: {type(exc).__name__}: {exc}"
+            report(i, k)
+    finally:
+        client.close()

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path as FsPath
 
 import numpy as np
@@ -17,6 +18,10 @@ import numpy as np
 from diffdrive.errors import UserError
 
 _EPS = 1e-12
+_TWO_PI = 2 * np.pi
+# paths with more pieces than this are intersected by the vectorised code even for one query
+# (a Python loop over a long polyline is slower than one NumPy pass)
+SCALAR_MAX_PIECES = 64
 
 
 def _cross(ax, ay, bx, by):
@@ -173,6 +178,60 @@ class Path:
                 u = np.mod((np.arctan2(py, px) - self.th0) * np.sign(self.dth), 2 * np.pi)
                 within = (u <= np.abs(self.dth) + 1e-9) | (u >= 2 * np.pi - 1e-9)
                 keep(s, (disc >= 0) & within)
+        return best_s
+
+    @cached_property
+    def _scalar_pieces(self) -> tuple[tuple, tuple]:
+        """The pieces as tuples of Python floats, for `bar_offset_scalar` (built once per path)."""
+        lines = tuple((float(a[0]), float(a[1]), float(b[0] - a[0]), float(b[1] - a[1]))
+                      for a, b in zip(self.P0, self.P1, strict=True))
+        arcs = tuple((float(c[0]), float(c[1]), float(r * r), float(t0), float(np.sign(dt)), float(abs(dt)))
+                     for c, r, t0, dt in zip(self.C, self.rad, self.th0, self.dth, strict=True))
+        return lines, arcs
+
+    @property
+    def scalar_ok(self) -> bool:
+        """Whether `bar_offset_scalar` is the faster way to intersect one bar with this path."""
+        return len(self.P0) + len(self.C) <= SCALAR_MAX_PIECES
+
+    def bar_offset_scalar(self, ox: float, oy: float, dx: float, dy: float) -> float:
+        """`bar_offsets` for a single query line, in plain Python floats (no NumPy overhead).
+
+        The same formulas in the same order as the vectorised code (straight pieces first, then
+        each arc's near root, then each arc's far root; the first of equal distances wins), so
+        the results agree with it to rounding (``tests/test_path_sensor_controller.py``).
+        Returns NaN when the line through the origin misses the path.
+        """
+        best, best_s = math.inf, math.nan
+        lines, arcs = self._scalar_pieces
+        for p0x, p0y, ex, ey in lines:
+            den = dx * ey - dy * ex
+            if not abs(den) > _EPS:
+                continue
+            wx, wy = p0x - ox, p0y - oy
+            t = (wx * dy - wy * dx) / den
+            if t >= -1e-9 and t <= 1 + 1e-9:
+                s = (wx * ey - wy * ex) / den
+                a = abs(s)
+                if a < best:
+                    best, best_s = a, s
+        if arcs:
+            roots = []
+            for cx, cy, r2, th0, sg, sweep in arcs:
+                qx, qy = ox - cx, oy - cy
+                b = dx * qx + dy * qy
+                disc = b * b - ((qx * qx + qy * qy) - r2)
+                roots.append((qx, qy, b, disc, math.sqrt(disc) if disc > 0.0 else 0.0, th0, sg, sweep))
+            for sign in (-1.0, 1.0):
+                for qx, qy, b, disc, root, th0, sg, sweep in roots:
+                    if not disc >= 0:
+                        continue
+                    s = -b + sign * root
+                    u = ((math.atan2(qy + s * dy, qx + s * dx) - th0) * sg) % _TWO_PI
+                    if u <= sweep + 1e-9 or u >= _TWO_PI - 1e-9:
+                        a = abs(s)
+                        if a < best:
+                            best, best_s = a, s
         return best_s
 
     def distance(self, points) -> np.ndarray:

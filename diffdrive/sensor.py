@@ -9,6 +9,7 @@ records a ``line_lost`` event.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,7 +41,17 @@ def read(p: Params, path: Path, x, y, psi, last_sign=1.0) -> Reading:
     """Delta for robots at poses (x, y, psi) (scalars or arrays).
 
     `last_sign` gives the side to saturate to when the bar's line misses the path entirely.
+    One pose (all arguments scalars) takes the scalar path `read_scalar` (same formulas, no array
+    overhead; the fields are then NumPy float scalars); arrays take the vectorised path.
     """
+    if _is_scalar(x) and _is_scalar(y) and _is_scalar(psi) and _is_scalar(last_sign) and path.scalar_ok:
+        Delta, raw, sx, sy = read_scalar(p, path, float(x), float(y), float(psi), float(last_sign))
+        return Reading(np.float64(Delta), np.float64(raw), np.float64(sx), np.float64(sy))
+    return read_vectorised(p, path, x, y, psi, last_sign)
+
+
+def read_vectorised(p: Params, path: Path, x, y, psi, last_sign=1.0) -> Reading:
+    """`read` for any broadcastable arrays, through `Path.bar_offsets`."""
     x, y, psi = np.broadcast_arrays(*(np.asarray(v, float) for v in (x, y, psi)))
     sx, sy = sensor_point(p, x, y, psi)
     bar = np.stack([-np.sin(psi), np.cos(psi)], -1)  # y1, the bar's direction
@@ -49,3 +60,34 @@ def read(p: Params, path: Path, x, y, psi, last_sign=1.0) -> Reading:
     fallback = w * np.sign(np.where(np.asarray(last_sign) == 0, 1.0, last_sign))
     Delta = np.where(np.isnan(raw), fallback, np.clip(raw, -w, w))
     return Reading(Delta, raw, sx, sy)
+
+
+def read_scalar(p: Params, path: Path, x: float, y: float, psi: float,
+                last_sign: float = 1.0) -> tuple[float, float, float, float]:
+    """One reading in plain floats: (Delta, Delta_raw, sensor_x, sensor_y), as `read` gives them.
+
+    For the closed loops that read the sensor once per control tick (MuJoCo runs, the reference
+    integrator): about 10x cheaper than the vectorised path for a single pose.
+    """
+    c, s = math.cos(psi), math.sin(psi)
+    sx, sy = x + p.sensor_distance * c, y + p.sensor_distance * s
+    raw = path.bar_offset_scalar(sx, sy, -s, c)
+    w = p.sensor_halfwidth
+    if math.isnan(raw):
+        side = 1.0 if last_sign == 0 else last_sign
+        Delta = w * (1.0 if side > 0 else -1.0 if side < 0 else side)
+    else:
+        Delta = min(max(raw, -w), w)
+    return Delta, raw, sx, sy
+
+
+def lost_scalar(Delta: float, raw: float) -> bool:
+    """`Reading.lost` for one reading of `read_scalar`."""
+    return not abs(raw) <= abs(Delta) + 1e-12
+
+
+_SCALAR_TYPES = (float, int, np.floating, np.integer)
+
+
+def _is_scalar(v) -> bool:
+    return isinstance(v, _SCALAR_TYPES) or (isinstance(v, np.ndarray) and v.ndim == 0)

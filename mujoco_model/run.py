@@ -1,6 +1,7 @@
 """Run the MuJoCo contact model: scenarios, custom open-loop inputs, custom paths.
 
-The controller is the shared one (``diffdrive.sensor.read`` + ``diffdrive.controller.voltages``),
+The controller is the shared one (``diffdrive.sensor`` + eq. (9) of ``diffdrive.controller``, here in
+its scalar form `_Eq9`),
 sampled at ``p.control_rate`` Hz and held between samples (zero-order hold); between two control
 ticks MuJoCo advances ``nstep = 1 / (control_rate * timestep)`` steps in one ``mj_step`` call.
 
@@ -24,7 +25,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from diffdrive import controller, sensor
+from diffdrive import sensor
 from diffdrive.errors import UserError
 from diffdrive.params import Params
 from diffdrive.path import Path
@@ -117,8 +118,22 @@ class Simulation:
         self.t0 = 0.0
         self.steps = 0
         self.settling = False
-        self._last_N = np.zeros(2)
-        self._last_tau = np.zeros(2)
+        self._last_N = (0.0, 0.0)
+        self._last_tau = (0.0, 0.0)
+        # views on MuJoCo's fixed-size arrays and constants, looked up once (the per-tick code is
+        # the hot loop of every run: attribute look-ups and NumPy calls on 2-vectors dominate it)
+        self._qpos, self._qvel, self._ctrl, self._sd = self.d.qpos, self.d.qvel, self.d.ctrl, self.d.sensordata
+        self._fl = self.m.dof_frictionloss
+        self._n_adr = tuple(self.ix.contact[k].start + 3 for k in (0, 1))
+        self._frictionloss = self.s.rolling == "frictionloss"
+        self._floor = self.s.rolling_reaction == "floor"
+        self._delta = float(p.delta)
+        self._max_speed = float(self.s.max_speed)
+        nq, nv, na, nu = self.m.nq, self.m.nv, self.m.na, self.m.nu
+        i = 1 + nq
+        self._row_slices = (slice(1, i), slice(i, i + nv), slice(i + nv, i + nv + na),
+                            slice(i + nv + na, i + nv + na + nu),
+                            slice(i + nv + na + nu, i + nv + na + nu + self.m.nsensordata))
         if settle:
             self.settle()
 
@@ -132,36 +147,54 @@ class Simulation:
         sd = self.d.sensordata
         return np.array([sd[self.ix.contact[0].start + 3], sd[self.ix.contact[1].start + 3]])
 
-    def tick(self, U1: float, U2: float) -> None:
-        """Hold (U1, U2) for one control period; update rolling friction from the measured N_k."""
+    def tick(self, U1: float, U2: float, log: np.ndarray | None = None, t_log: float | None = None) -> None:
+        """Hold (U1, U2) for one control period; update rolling friction from the measured N_k.
+
+        log: a raw log row (see `record`) to fill with the state at the tick's start and the
+        forces of the tick's first step, taken between that step's ``mj_step1`` and ``mj_step2``
+        (no extra ``mj_forward``: the row costs a few copies). t_log: the row's time."""
         d, m = self.d, self.m
-        d.ctrl[0] = U1
-        d.ctrl[1] = U2
-        if self.s.rolling == "frictionloss":
+        ctrl = self._ctrl
+        ctrl[0] = U1
+        ctrl[1] = U2
+        if self._frictionloss:
             # N_k and tau_k as computed inside the last step (saved below, so that a log row's
             # extra mj_forward does not change the trajectory)
-            m.dof_frictionloss[self.ix.wheel_dof] = self.p.delta * np.maximum(self._last_N, 0.0)
-            if self.s.rolling_reaction == "floor":
+            dof0, dof1 = self._wheel_dofs
+            N1, N2 = self._last_N
+            self._fl[dof0] = self._delta * max(N1, 0.0)
+            self._fl[dof1] = self._delta * max(N2, 0.0)
+            if self._floor:
                 # the hinge's friction-loss torque tau_k acts on the wheel and, as reaction, -tau_k
                 # on the chassis; the floor couple of rolling resistance has its reaction in the
                 # floor, so give the chassis +tau_k back (tau_k of the last step)
                 # (through the actuator "rolling_reaction": a torque about the chassis' own y1)
-                d.ctrl[2] = self._last_tau[0] + self._last_tau[1]
-        t_start = self.t
-        mujoco.mj_step(m, d, self.nstep)
+                ctrl[2] = self._last_tau[0] + self._last_tau[1]
+        t_start = d.time - self.t0
+        if log is None:
+            mujoco.mj_step(m, d, self.nstep)
+        else:  # mj_step split in its two halves: the state's forces are computed between them
+            mujoco.mj_step1(m, d)
+            self._log_state(log, t_start if t_log is None else t_log)
+            mujoco.mj_step2(m, d)
+            self._log_forces(log)
+            if self.nstep > 1:
+                mujoco.mj_step(m, d, self.nstep - 1)
         self.steps += self.nstep
         self.check(t_start)
-        if self.s.rolling == "frictionloss":
-            self._last_N = self.normal_forces()
-            self._last_tau = self.rolling_torques()
+        if self._frictionloss:
+            sd, (a1, a2) = self._sd, self._n_adr
+            self._last_N = (float(sd[a1]), float(sd[a2]))
+            self._last_tau = self._rolling_pair()
 
     def check(self, t_start: float | None = None) -> None:
         """Raise UserError on any MuJoCo warning, NaN or exploding state (MuJoCo resets the data
         on a bad acceleration, so the time named is that of the control tick's start)."""
-        d = self.d
-        vmax = np.abs(d.qvel).max()
-        if self._warnings.any() or not vmax <= self.s.max_speed or not -1.0 < d.qpos[2] < 100.0:
-            self._fail(t_start, vmax)
+        qvel = self._qvel.tolist()  # a few floats: Python's max is cheaper than NumPy's here
+        vmax = max(map(abs, qvel), default=0.0)
+        if (any(self._warnings.tolist()) or not vmax <= self._max_speed or not math.isfinite(sum(qvel))
+                or not -1.0 < self._qpos[2] < 100.0):
+            self._fail(t_start, np.abs(self.d.qvel).max())
 
     def _fail(self, t_start, vmax) -> None:
         d = self.d
@@ -204,12 +237,43 @@ class Simulation:
         d.act[:] = 0.0
         d.qacc_warmstart[:] = 0.0
         mujoco.mj_forward(self.m, d)
-        self._last_N = self.normal_forces()
-        self._last_tau = np.zeros(2)
+        self._last_N = tuple(float(v) for v in self.normal_forces())
+        self._last_tau = (0.0, 0.0)
         self.t0 = d.time
         self.steps = 0
 
     # ---- one record -----------------------------------------------------------------------
+    def _rolling_pair(self) -> tuple[float, float]:
+        """`rolling_torques` for mode "frictionloss" as two floats (the per-tick version)."""
+        d = self.d
+        n = min(d.nefc, 4)
+        if n == 0:
+            return 0.0, 0.0
+        ty, ids, f = d.efc_type[:n].tolist(), d.efc_id[:n].tolist(), d.efc_force[:n].tolist()
+        dof0, dof1 = self._wheel_dofs
+        out0 = out1 = 0.0
+        for row in range(n):
+            if ty[row] != self._fl_type:
+                break
+            if ids[row] == dof0:
+                out0 = f[row]
+            elif ids[row] == dof1:
+                out1 = f[row]
+        return out0, out1
+
+    def _log_state(self, row: np.ndarray, t: float) -> None:
+        sq, sv, sa, su, _ = self._row_slices
+        d = self.d
+        row[0] = t
+        row[sq] = self._qpos
+        row[sv] = self._qvel
+        row[sa] = d.act
+        row[su] = self._ctrl
+
+    def _log_forces(self, row: np.ndarray) -> None:
+        row[self._row_slices[4]] = self._sd
+        row[-2:] = self._rolling_pair() if self._frictionloss else self.rolling_torques()
+
     def rolling_torques(self) -> np.ndarray:
         """The rolling-resistance torque on each wheel now (N m): the hinges' friction-loss
         constraint forces (mode "frictionloss") or the contact torque about the axle ("condim6")."""
@@ -292,9 +356,14 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     end_detail = f"t = {duration_s:g} s reached"
     reached = x_stop is None
     d = sim.d
+    qpos = d.qpos
+    eq9 = _Eq9(p)
+    U_max = float(p.U_max)
+    limited = math.isfinite(U_max)
+    dt_tick = sim.dt_tick
     for k in range(n_ticks + 1):
-        t = k * sim.dt_tick  # exact tick times for the inputs (voltage steps land on their tick)
-        if x_stop is not None and d.qpos[0] >= x_stop:
+        t = k * dt_tick  # exact tick times for the inputs (voltage steps land on their tick)
+        if x_stop is not None and qpos[0] >= x_stop:
             end_detail = f"x of A = {d.qpos[0]:.4f} m >= x_stop = {x_stop:g} m"
             reached = True
             if record:
@@ -307,20 +376,27 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
             Delta = rd[0]
             if Delta != 0:
                 last_sign = math.copysign(1.0, Delta)
-            U1, U2 = controller.voltages(p, Delta)
+            U1, U2 = eq9(Delta)
         else:
             rd = None
             U1, U2 = voltages(p, t)
-            if np.isfinite(p.U_max):
-                U1, U2 = float(np.clip(U1, -p.U_max, p.U_max)), float(np.clip(U2, -p.U_max, p.U_max))
-        d.ctrl[0], d.ctrl[1] = float(U1), float(U2)
-        if record and k % every == 0:
-            sim.record(buf[nrow], t)
-            nrow += 1
+            if limited:
+                U1, U2 = min(max(float(U1), -U_max), U_max), min(max(float(U2), -U_max), U_max)
+        U1, U2 = float(U1), float(U2)
+        log_row = record and k % every == 0
+        if log_row:
             readings.append(rd)
         if k == n_ticks:
+            if log_row:
+                d.ctrl[0], d.ctrl[1] = U1, U2
+                sim.record(buf[nrow], t)
+                nrow += 1
             break
-        sim.tick(float(U1), float(U2))
+        if log_row:
+            sim.tick(U1, U2, buf[nrow], t)
+            nrow += 1
+        else:
+            sim.tick(U1, U2)
     if not reached:
         raise UserError(f"MuJoCo run {name!r}: duration {duration_s:g} s ran out before x of A reached "
                         f"x_stop = {x_stop:g} m (x = {d.qpos[0]:.4f} m)")
@@ -343,10 +419,30 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     return RunResult(name, "mujoco", p, columns, events, extra)
 
 
+class _Eq9:
+    """``diffdrive.controller.voltages`` for one float reading, with Python floats: the same
+    operations (U0 +- k_SI Delta, clipped to +-U_max) without NumPy's per-call overhead, which on
+    a 2-vector costs more than the two MuJoCo steps of a control tick (equality with the shared
+    controller: ``tests/test_bench.py``)."""
+
+    def __init__(self, p: Params):
+        self.k, self.U0, self.U_max = float(p.k_SI), float(p.U0), float(p.U_max)
+
+    def __call__(self, Delta: float) -> tuple[float, float]:
+        kD = self.k * Delta  # eq. (9)
+        lim = self.U_max
+        return min(max(self.U0 + kD, -lim), lim), min(max(self.U0 - kD, -lim), lim)
+
+
 def _reading_row(p: Params, path: Path, d: mujoco.MjData, last_sign: float) -> tuple:
-    _, _, psi = _quat_to_rpy(d.qpos[3:7])
-    r = sensor.read(p, path, d.qpos[0], d.qpos[1], psi, last_sign)
-    return float(r.Delta), float(r.sensor_x), float(r.sensor_y), bool(r.lost)
+    qpos = d.qpos
+    w, x, y, z = qpos[3:7].tolist()
+    psi = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))  # the yaw of _quat_to_rpy
+    if not path.scalar_ok:
+        r = sensor.read(p, path, qpos[0], qpos[1], psi, last_sign)
+        return float(r.Delta), float(r.sensor_x), float(r.sensor_y), bool(r.lost)
+    Delta, raw, sx, sy = sensor.read_scalar(p, path, float(qpos[0]), float(qpos[1]), psi, float(last_sign))
+    return Delta, sx, sy, sensor.lost_scalar(Delta, raw)
 
 
 def run_scenario(p: Params, scenario: Scenario, duration_s: float | None = None,

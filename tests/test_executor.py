@@ -1,0 +1,64 @@
+"""compare.executor: the same outcomes from local processes and from a Dask cluster."""
+
+import time
+
+import numpy as np
+import pytest
+
+from compare import runners
+from compare.executor import run_points
+from diffdrive.errors import UserError
+
+distributed = pytest.importorskip("distributed")
+
+
+def _maybe_fail(point):
+    if point["x"] == 2:
+        raise RuntimeError("boom")
+    return point["x"] * 10
+
+
+def _straight(point):
+    """A real, cheap point: the reference integrator on `straight`, reduced to a few numbers."""
+    res = runners.named({"scenario": "straight", "model": "analytic", "params": point["params"]})
+    return {"t_end": float(res.t[-1]), "x_end": float(res["x_m"][-1]), "V": res["V_m_s"]}
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as c:
+        yield c.scheduler_address
+
+
+def test_dask_matches_local_and_records_failures(cluster):
+    points = [{"x": i} for i in range(4)]
+    local = run_points(_maybe_fail, points, jobs=1, label="t")
+    remote = run_points(_maybe_fail, points, label="t", executor="dask", scheduler=cluster)
+    assert [o.value for o in remote] == [o.value for o in local] == [0, 10, None, 30]
+    assert remote[2].error.startswith("RuntimeError: boom") and remote[2].error == local[2].error
+    assert [o.point for o in remote] == points  # input order
+
+
+def test_dask_real_point_identical(cluster):
+    points = [{"params": {}}, {"params": {"U0": 5.0}}]
+    local = run_points(_straight, points, jobs=1)
+    remote = run_points(_straight, points, executor="dask", scheduler=cluster)
+    for a, b in zip(local, remote, strict=True):
+        assert a.ok and b.ok
+        assert a.value["t_end"] == b.value["t_end"] and a.value["x_end"] == b.value["x_end"]
+        np.testing.assert_array_equal(a.value["V"], b.value["V"])
+
+
+def test_unreachable_scheduler_is_a_quick_user_error():
+    t0 = time.perf_counter()
+    with pytest.raises(UserError, match="cannot connect"):
+        run_points(_maybe_fail, [{"x": 1}], executor="dask", scheduler="tcp://127.0.0.1:9")
+    assert time.perf_counter() - t0 < 30  # a timeout of a few seconds, never a hang
+
+
+def test_bad_executor_arguments():
+    with pytest.raises(UserError, match="must be one of"):
+        run_points(_maybe_fail, [{"x": 1}], executor="spark")
+    with pytest.raises(UserError, match="needs --scheduler"):
+        run_points(_maybe_fail, [{"x": 1}], executor="dask")
