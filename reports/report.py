@@ -142,16 +142,19 @@ def _save(fig, file: Path) -> Path:
     return file
 
 
+def _model_runs(runs, scenario):
+    """(run, label, colour, line style) of every model that ran `scenario`, in MODEL_STYLE order."""
+    return [(runs[(scenario, m)], *style) for m, style in MODEL_STYLE.items() if (scenario, m) in runs]
+
+
 def fig_paths(runs, out: Path) -> Path | None:
     if ("s-curve", "mujoco") not in runs:
         return None
     fig, ax = plt.subplots(figsize=(10, 3.6))
     pts = get("s-curve").path.sample(0.02)
     ax.plot(pts[:, 0], pts[:, 1], color="0.6", lw=5, label="reference line", solid_capstyle="round")
-    for model, (label, color, ls) in MODEL_STYLE.items():
-        r = runs.get(("s-curve", model))
-        if r is not None:
-            ax.plot(r["sensor_x_m"], r["sensor_y_m"], color=color, ls=ls, lw=1.3, label=f"C5, {label}")
+    for r, label, color, ls in _model_runs(runs, "s-curve"):
+        ax.plot(r["sensor_x_m"], r["sensor_y_m"], color=color, ls=ls, lw=1.3, label=f"C5, {label}")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_aspect("equal")
@@ -163,10 +166,7 @@ def fig_normal_forces(runs, out: Path) -> Path | None:
     if ("s-curve", "mujoco") not in runs:
         return None
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
-    for model, (label, color, ls) in MODEL_STYLE.items():
-        r = runs.get(("s-curve", model))
-        if r is None:
-            continue
+    for r, label, color, ls in _model_runs(runs, "s-curve"):
         a1.plot(r.t, r["N1_N"], color=color, ls=ls, label=f"N1 (right), {label}")
         a1.plot(r.t, r["N2_N"], color=color, ls=ls, alpha=0.55, label=f"N2 (left), {label}")
         a2.plot(r.t, r["curvature_1_m"], color=color, ls=ls, label=label)
@@ -255,10 +255,7 @@ def fig_step_steer(runs, out: Path) -> Path | None:
     if ("step-steer", "mujoco") not in runs:
         return None
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
-    for model, (label, color, ls) in MODEL_STYLE.items():
-        r = runs.get(("step-steer", model))
-        if r is None:
-            continue
+    for r, label, color, ls in _model_runs(runs, "step-steer"):
         a1.plot(r.t, r["Omega_rad_s"], color=color, ls=ls, label=label)
         a2.plot(r.t, r["N1_N"] - r["N2_N"], color=color, ls=ls, label=label)
     a1.set_ylabel("yaw rate Omega (rad/s)")
