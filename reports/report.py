@@ -114,7 +114,8 @@ def _html_table(df: pd.DataFrame) -> str:
 
 
 def _inline(text: str) -> str:
-    return re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text))
+    text = re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text))
+    return re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", text)
 
 
 # ---- loading --------------------------------------------------------------------------------------
@@ -137,7 +138,7 @@ def _load(study: Path):
 # ---- figures ---------------------------------------------------------------------------------------
 def _save(fig, file: Path) -> Path:
     fig.tight_layout()
-    fig.savefig(file, dpi=110)
+    fig.savefig(file, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return file
 
