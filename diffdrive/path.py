@@ -143,42 +143,57 @@ class Path:
         `origin`, `direction`: arrays (..., 2); `direction` of unit length. Returns (...) with NaN
         where the infinite line through `origin` does not cross the path at all.
         """
-        o = np.asarray(origin, float)[..., None, :]
-        d = np.asarray(direction, float)[..., None, :]
-        best = np.full(np.broadcast_shapes(o.shape, d.shape)[:-2], np.inf)
-        best_s = np.full_like(best, np.nan)
+        o = np.asarray(origin, float)
+        d = np.asarray(direction, float)
+        return self.bar_offsets_xy(o[..., 0], o[..., 1], d[..., 0], d[..., 1])
 
-        def keep(s, ok):
-            nonlocal best, best_s
-            s = np.where(ok, s, np.nan)
-            a = np.where(np.isnan(s), np.inf, np.abs(s))
-            j = np.argmin(a, axis=-1)
-            sj = np.take_along_axis(s, j[..., None], -1)[..., 0]
-            aj = np.take_along_axis(a, j[..., None], -1)[..., 0]
-            better = aj < best
-            best = np.where(better, aj, best)
-            best_s = np.where(better, sj, best_s)
+    @cached_property
+    def _vector_pieces(self) -> dict:
+        """Per-piece constants of `bar_offsets_xy` (built once per path)."""
+        e = self.P1 - self.P0
+        return {"p0x": self.P0[:, 0], "p0y": self.P0[:, 1], "ex": e[:, 0], "ey": e[:, 1],
+                "cx": self.C[:, 0], "cy": self.C[:, 1], "r2": self.rad**2, "sg": np.sign(self.dth),
+                "sweep": np.abs(self.dth)}
 
+    def bar_offsets_xy(self, ox, oy, dx, dy) -> np.ndarray:
+        """`bar_offsets` with the origin's and direction's components as separate arrays."""
+        k = self._vector_pieces
+        ox, oy, dx, dy = (np.asarray(v, float)[..., None] for v in (ox, oy, dx, dy))
+        shape = np.broadcast_shapes(ox.shape, oy.shape, dx.shape, dy.shape)[:-1]
+        # every candidate crossing and its distance (inf where there is none), in the order
+        # straight pieces, each arc's near root, each arc's far root; the nearest wins, the first
+        # of equal distances
+        cs, ca = [], []
         if len(self.P0):
-            e = self.P1 - self.P0
-            w = self.P0 - o
-            den = _cross(d[..., 0], d[..., 1], e[:, 0], e[:, 1])
+            ex, ey = k["ex"], k["ey"]
+            wx, wy = k["p0x"] - ox, k["p0y"] - oy
+            den = _cross(dx, dy, ex, ey)
             ok = np.abs(den) > _EPS
             den_safe = np.where(ok, den, 1.0)
-            s = _cross(w[..., 0], w[..., 1], e[:, 0], e[:, 1]) / den_safe
-            t = _cross(w[..., 0], w[..., 1], d[..., 0], d[..., 1]) / den_safe
-            keep(s, ok & (t >= -1e-9) & (t <= 1 + 1e-9))
+            s = _cross(wx, wy, ex, ey) / den_safe
+            t = _cross(wx, wy, dx, dy) / den_safe
+            ok = ok & (t >= -1e-9) & (t <= 1 + 1e-9)
+            cs.append(s)
+            ca.append(np.where(ok, np.abs(s), np.inf))
         if len(self.C):
-            q = o - self.C
-            b = np.sum(d * q, axis=-1)
-            disc = b**2 - (np.sum(q * q, axis=-1) - self.rad**2)
+            qx, qy = ox - k["cx"], oy - k["cy"]
+            b = dx * qx + dy * qy
+            disc = b**2 - ((qx * qx + qy * qy) - k["r2"])
             root = np.sqrt(np.maximum(disc, 0.0))
+            hit = disc >= 0
             for s in (-b - root, -b + root):
-                px, py = q[..., 0] + s * d[..., 0], q[..., 1] + s * d[..., 1]
-                u = np.mod((np.arctan2(py, px) - self.th0) * np.sign(self.dth), 2 * np.pi)
-                within = (u <= np.abs(self.dth) + 1e-9) | (u >= 2 * np.pi - 1e-9)
-                keep(s, (disc >= 0) & within)
-        return best_s
+                u = np.mod((np.arctan2(qy + s * dy, qx + s * dx) - self.th0) * k["sg"], _TWO_PI)
+                within = (u <= k["sweep"] + 1e-9) | (u >= _TWO_PI - 1e-9)
+                cs.append(s)
+                ca.append(np.where(hit & within, np.abs(s), np.inf))
+        if not cs:
+            return np.full(shape, np.nan)
+        n = sum(c.shape[-1] for c in cs)
+        s = np.concatenate([np.broadcast_to(c, shape + c.shape[-1:]) for c in cs], axis=-1).reshape(-1, n)
+        a = np.concatenate([np.broadcast_to(c, shape + c.shape[-1:]) for c in ca], axis=-1).reshape(-1, n)
+        j = np.argmin(a, axis=-1)
+        rows = np.arange(len(j))
+        return np.where(np.isinf(a[rows, j]), np.nan, s[rows, j]).reshape(shape)
 
     @cached_property
     def _scalar_pieces(self) -> tuple[tuple, tuple]:

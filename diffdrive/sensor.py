@@ -53,9 +53,9 @@ def read(p: Params, path: Path, x, y, psi, last_sign=1.0) -> Reading:
 def read_vectorised(p: Params, path: Path, x, y, psi, last_sign=1.0) -> Reading:
     """`read` for any broadcastable arrays, through `Path.bar_offsets`."""
     x, y, psi = np.broadcast_arrays(*(np.asarray(v, float) for v in (x, y, psi)))
-    sx, sy = sensor_point(p, x, y, psi)
-    bar = np.stack([-np.sin(psi), np.cos(psi)], -1)  # y1, the bar's direction
-    raw = path.bar_offsets(np.stack([sx, sy], -1), bar)
+    c, s = np.cos(psi), np.sin(psi)
+    sx, sy = x + p.sensor_distance * c, y + p.sensor_distance * s  # `sensor_point`
+    raw = path.bar_offsets_xy(sx, sy, -s, c)  # along y1, the bar's direction
     w = p.sensor_halfwidth
     fallback = w * np.sign(np.where(np.asarray(last_sign) == 0, 1.0, last_sign))
     Delta = np.where(np.isnan(raw), fallback, np.clip(raw, -w, w))

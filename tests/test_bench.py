@@ -1,0 +1,85 @@
+"""The fast paths behind `diffdrive bench` give the results of the code they replace, and the
+bench's table is built from its entries (no timing is asserted anywhere: benchmarks are not tests)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from analytic import dynamics
+from analytic.batched import ParamBatch, solve_instant
+from diffdrive import bench, controller, sensor
+from diffdrive.params import Params
+from diffdrive.path import Path, s_curve
+from mujoco_model.run import _Eq9
+
+ROUNDING_TOL = 1e-12  # relative: the same equations, evaluated in another order
+
+
+def _poses(n, seed=0):
+    rng = np.random.default_rng(seed)
+    return (rng.uniform(-1, 20, n), rng.uniform(-1, 6, n), rng.uniform(-4, 4, n), rng.choice([-1.0, 0.0, 1.0], n))
+
+
+PATHS = [s_curve(), s_curve().mirrored(), Path.from_pieces((0.0, 0.0, 0.0), [("arc", 2.0, 1.5)]),
+         Path.from_points(s_curve().sample(0.5))]
+
+
+@pytest.mark.parametrize("path", PATHS, ids=["s", "mirrored", "arc", "polyline"])
+def test_scalar_sensor_equals_vectorised(paper, path):
+    x, y, psi, last = _poses(3000)
+    vec = sensor.read_vectorised(paper, path, x, y, psi, last)
+    assert np.isnan(vec.Delta_raw).any() and (vec.lost.sum() > 100)  # misses and saturations are covered
+    for i in range(len(x)):
+        r = sensor.read(paper, path, x[i], y[i], psi[i], last[i])  # the scalar path
+        for f in ("Delta", "Delta_raw", "sensor_x", "sensor_y"):
+            a, b = float(getattr(r, f)), float(getattr(vec, f)[i])
+            assert (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, rel=ROUNDING_TOL, abs=ROUNDING_TOL), f
+        assert bool(r.lost) == bool(vec.lost[i])
+        Delta, raw, _, _ = sensor.read_scalar(paper, path, x[i], y[i], psi[i], last[i])
+        assert sensor.lost_scalar(Delta, raw) == bool(vec.lost[i])
+
+
+def test_scalar_bar_offset_equals_vectorised():
+    path = s_curve()
+    x, y, psi, _ = _poses(2000, seed=1)
+    d = np.stack([-np.sin(psi), np.cos(psi)], -1)
+    vec = path.bar_offsets(np.stack([x, y], -1), d)
+    sc = np.array([path.bar_offset_scalar(x[i], y[i], d[i, 0], d[i, 1]) for i in range(len(x))])
+    np.testing.assert_allclose(sc, vec, rtol=ROUNDING_TOL, atol=ROUNDING_TOL, equal_nan=True)
+    assert path.bar_offsets(np.array([x[0], y[0]]), d[0]).shape == ()
+
+
+@pytest.mark.parametrize("gyro", ["as_printed", "consistent"])
+def test_batched_elimination_equals_dynamics_solve(paper, gyro):
+    rng = np.random.default_rng(2)
+    B = 500
+    p = ParamBatch([paper.replace(gyroscopic=gyro, delta=paper.delta * rng.uniform(0, 3), U0=rng.uniform(2, 8))
+                    for _ in range(B)])
+    state = [rng.uniform(-2, 3, B), rng.uniform(-2, 2, B), rng.uniform(-5, 5, B), rng.uniform(-5, 5, B)]
+    for modes in ([rng.choice([-1.0, 0.0, 1.0], B), rng.choice([-1.0, 0.0, 1.0], B)],  # every combination
+                  [np.ones(B), -np.ones(B)]):  # the both-rolling fast path
+        a, b = dynamics.solve(p, *state, *modes), solve_instant(p, *state, *modes)
+        for f in ("Vdot", "Omegadot", "Mfr1", "Mfr2", "N1", "N2"):
+            x, y = getattr(a, f), getattr(b, f)
+            assert np.max(np.abs(x - y) / (1 + np.abs(x))) < ROUNDING_TOL, f
+
+
+@pytest.mark.parametrize("U_max", [math.inf, 5.0])
+def test_scalar_controller_equals_shared(paper, U_max):
+    p = paper.replace(U_max=U_max)
+    eq9 = _Eq9(p)
+    for Delta in np.linspace(-0.15, 0.15, 61):
+        U1, U2 = controller.voltages(p, Delta)
+        assert eq9(float(Delta)) == (float(U1), float(U2))
+
+
+def test_table_lists_every_entry():
+    entries = [bench._entry("mujoco_runner_vs_bare", 0.7, "ratio of steps/s", 0.6, "higher",
+                            {"runner_steps_per_s": 30000.0, "bare_steps_per_s": 43000.0}, "m"),
+               bench._entry("study_jobs2_vs_jobs1", 1.5, "speed-up", 1.7, "higher",
+                            {"points": 15, "jobs1_wall_s": 90.0, "jobs2_wall_s": 60.0}, "m")]
+    table = bench.format_table(entries)
+    assert "mujoco_runner_vs_bare" in table and "yes" in table and "NO" in table
+    assert [e["met"] for e in entries] == [True, False]
+    assert len(bench.batch_params(8)) == 8 and bench.batch_params(8)[0] == Params()
