@@ -67,7 +67,7 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
     print(f"diffdrive study ({mode}, {jobs} job(s)) -> {out_dir}", file=sys.stderr, flush=True)
     stage1 = [{"kind": "run", "scenario": s, "model": m} for s in RUN_SCENARIOS for m in MODELS
               if not (s == "static" and m == "analytic-consistent")]
-    pool = {"executor": executor, "scheduler": scheduler} if executor != "local" else {}
+    pool = {"executor": executor, "scheduler": scheduler}
     runs = run_points(_work, stage1, jobs, "runs", _describe, **pool)
     by = {(o.point["scenario"], o.point["model"]): o.value for o in runs if o.ok}
     ref = by.get(("s-curve", "analytic"))
