@@ -72,6 +72,9 @@ RELIABLE_MARGIN_S = 0.05
 # when the trusted data come within NEAR_ZERO_FRACTION * Ns of zero load
 EXTRAP_FRACTION = 0.2
 CONTACT_LOST_FRACTION = 0.01  # a logged N2 below 1 % Ns: the contact has started to chatter
+# a rolling wheel creeps along its rolling direction at <= 1.6e-6 m/s (docs/mujoco_model.md); 600x
+# that marks the start of sliding, 20x below the 0.02 m/s at which a slip onset is declared
+SLIDE_SPEED = 1e-3  # m/s
 NEAR_ZERO_FRACTION = 0.25
 
 
@@ -83,7 +86,8 @@ def _inner_wheel(p, res, onsets) -> dict:
     extrapolated linearly, reaches zero (`liftoff_extrapolated_VOmega`)."""
     stops = [o["t_s"] for o in onsets if o["wheel"] == 2 and o["kind"] in ("longitudinal_slip", "liftoff")]
     lost = res.t[res["N2_N"] < CONTACT_LOST_FRACTION * p.Ns]  # single-sample losses count here
-    stops += [float(lost[0])] if len(lost) else []
+    sliding = res.t[np.abs(res["vslip_long2_m_s"]) > SLIDE_SPEED]  # sliding starts below the event threshold
+    stops += [float(x[0]) for x in (lost, sliding) if len(x)]
     t_stop = (min(stops) if stops else res.t[-1]) - RELIABLE_MARGIN_S
     sel = (res.t <= t_stop) & (res.t > 0.05)
     out = {"inner_trusted_until_s": float(t_stop), "inner_N_err_eq5_over_Ns": None,
