@@ -186,34 +186,74 @@ def sweep_points(quick: bool = True) -> list[dict]:
     from compare import boundaries, delta_sweep, metrics, runners
     from diffdrive.params import Params
 
+    try:
+        from compare.study import MODELS as models  # the study's own list of models
+    except ImportError:
+        models = ("mujoco", "analytic", "analytic-consistent")
     p = Params()
     ref = runners.named({"scenario": "s-curve", "model": "analytic"})
     T_target = metrics.traversal_time(ref, ref["x_m"][-1])
     pts = [{"kind": "delta", "model": m, "delta": f * p.delta, "T_target": T_target}
-           for f in delta_sweep.factors(quick) for m in ("analytic", "mujoco")]
+           for f in delta_sweep.factors(quick) for m in models]
     return pts + boundaries.points(quick, p.r)
+
+
+def _spin(n: int) -> float:
+    t0 = time.perf_counter()
+    s = 0
+    for i in range(n):
+        s += i
+    return time.perf_counter() - t0
+
+
+def parallel_ceiling(n: int = 10_000_000) -> dict:
+    """What 2 processes can gain on this machine at all: a pure-Python loop alone, then two copies
+    at once (virtual CPUs that share a physical core, or a throttled host, show here)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        list(pool.map(_spin, [1000, 1000]))  # start both workers first
+        alone = pool.submit(_spin, n).result()
+        t0 = time.perf_counter()
+        both = list(pool.map(_spin, [n, n]))
+        wall = time.perf_counter() - t0
+    return {"loop_alone_s": alone, "loop_two_at_once_s": both, "two_at_once_wall_s": wall,
+            "ceiling_speedup": 2 * alone / wall}
+
+
+def _label(pt: dict) -> str:
+    if pt["kind"] == "delta":
+        return f"delta-sweep {pt['model']} delta={pt['delta']:.5g}"
+    return f"ramp {pt['family']} h={pt['params'].get('h')} f={pt['params'].get('f')} a={pt['params'].get('a', 0.15)} " \
+           f"R={pt['radius']}"
 
 
 def bench_jobs(quick_sizes: bool = True) -> dict:
     from compare.executor import run_points
 
+    ceiling = parallel_ceiling()
     points = sweep_points(quick_sizes)
-    walls, failed = {}, {}
+    walls, failed, per_point = {}, {}, {}
     for jobs in (1, 2):
         with contextlib.redirect_stderr(io.StringIO()):  # the per-point progress lines
             t0 = time.perf_counter()
             outs = run_points(sweep_work, points, jobs=jobs, label="bench")
             walls[jobs] = time.perf_counter() - t0
         failed[jobs] = sum(not o.ok for o in outs)
+        per_point[jobs] = [{"point": _label(o.point), "wall_s": o.wall_s,
+                            "iterations": o.value.get("iterations") if o.ok and o.point["kind"] == "delta" else None}
+                           for o in outs]
     point_walls = [o.wall_s for o in outs]
     return _entry(
         "study_jobs2_vs_jobs1", walls[1] / walls[2], "speed-up", TARGETS["study_jobs2_vs_jobs1"], "higher",
         {"jobs1_wall_s": walls[1], "jobs2_wall_s": walls[2], "points": len(points),
          "failed_points": failed, "longest_point_s": max(point_walls), "sum_of_point_walls_s": sum(point_walls),
-         "cpus": os.cpu_count()},
+         "cpus": os.cpu_count(), "machine_parallel_ceiling": ceiling,
+         "point_walls_jobs1": per_point[1], "point_walls_jobs2": per_point[2]},
         f"compare.executor.run_points on the study's sweep stage ({'quick' if quick_sizes else 'full'} sizes: "
-        f"{len(points)} points, delta sweep of both models and the ramps), jobs = 1 then 2, one timing each "
-        "(a sweep is long enough that repeats add little)")
+        f"{len(points)} points, the delta sweep of the study's models and the ramps), jobs = 1 then 2, one timing each "
+        "(a sweep is long enough that repeats add little); machine_parallel_ceiling: the same 2-process "
+        "speed-up for a pure-Python loop (no I/O, no shared state), the most any 2-job run can gain here")
 
 
 # ---- 4. the study as a subprocess ----------------------------------------------------------------
@@ -312,7 +352,8 @@ def format_table(entries: list[dict]) -> str:
                    f"{_fmt(max(f['max_disagreement'].get('N1_N', 0), f['max_disagreement'].get('N2_N', 0)))} N")
         elif e["name"] == "study_jobs2_vs_jobs1":
             src = (f"{f['points']} sweep points: {_fmt(f['jobs1_wall_s'])} s (1 job) vs "
-                   f"{_fmt(f['jobs2_wall_s'])} s (2 jobs)")
+                   f"{_fmt(f['jobs2_wall_s'])} s (2 jobs); this machine's 2-process ceiling "
+                   f"{_fmt(f.get('machine_parallel_ceiling', {}).get('ceiling_speedup'))}x")
         else:
             src = (f"exit {f['exit_code']}, peak RSS {_fmt(e['peak_rss_mb'])} MB (target <= "
                    f"{TARGETS['study_peak_rss_mb']:.0f} MB: {'met' if e['memory_met'] else 'NOT met'})")

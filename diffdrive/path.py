@@ -224,29 +224,34 @@ class Path:
             if not abs(den) > _EPS:
                 continue
             wx, wy = p0x - ox, p0y - oy
-            t = (wx * dy - wy * dx) / den
-            if t >= -1e-9 and t <= 1 + 1e-9:
-                s = (wx * ey - wy * ex) / den
-                a = abs(s)
-                if a < best:
+            s = (wx * ey - wy * ex) / den
+            a = abs(s)
+            if a < best:  # only a nearer crossing can win: test its extent only then
+                t = (wx * dy - wy * dx) / den
+                if t >= -1e-9 and t <= 1 + 1e-9:
                     best, best_s = a, s
         if arcs:
-            roots = []
-            for cx, cy, r2, th0, sg, sweep in arcs:
+            far = []
+            for cx, cy, r2, th0, sg, sweep in arcs:  # the near roots, then (below) the far roots
                 qx, qy = ox - cx, oy - cy
                 b = dx * qx + dy * qy
                 disc = b * b - ((qx * qx + qy * qy) - r2)
-                roots.append((qx, qy, b, disc, math.sqrt(disc) if disc > 0.0 else 0.0, th0, sg, sweep))
-            for sign in (-1.0, 1.0):
-                for qx, qy, b, disc, root, th0, sg, sweep in roots:
-                    if not disc >= 0:
-                        continue
-                    s = -b + sign * root
+                if not disc >= 0:
+                    continue
+                root = math.sqrt(disc) if disc > 0.0 else 0.0
+                far.append((qx, qy, -b + root, th0, sg, sweep))
+                s = -b - root
+                a = abs(s)
+                if a < best:
                     u = ((math.atan2(qy + s * dy, qx + s * dx) - th0) * sg) % _TWO_PI
                     if u <= sweep + 1e-9 or u >= _TWO_PI - 1e-9:
-                        a = abs(s)
-                        if a < best:
-                            best, best_s = a, s
+                        best, best_s = a, s
+            for qx, qy, s, th0, sg, sweep in far:
+                a = abs(s)
+                if a < best:
+                    u = ((math.atan2(qy + s * dy, qx + s * dx) - th0) * sg) % _TWO_PI
+                    if u <= sweep + 1e-9 or u >= _TWO_PI - 1e-9:
+                        best, best_s = a, s
         return best_s
 
     def distance(self, points) -> np.ndarray:

@@ -126,6 +126,7 @@ class Simulation:
         self._fl = self.m.dof_frictionloss
         self._n_adr = tuple(self.ix.contact[k].start + 3 for k in (0, 1))
         self._frictionloss = self.s.rolling == "frictionloss"
+        self._dof_friction_rows_only = self.m.ntendon == 0 or not np.any(self.m.tendon_frictionloss > 0)
         self._floor = self.s.rolling_reaction == "floor"
         self._delta = float(p.delta)
         self._max_speed = float(self.s.max_speed)
@@ -246,12 +247,21 @@ class Simulation:
     def _rolling_pair(self) -> tuple[float, float]:
         """`rolling_torques` for mode "frictionloss" as two floats (the per-tick version)."""
         d = self.d
-        n = min(d.nefc, 4)
-        if n == 0:
-            return 0.0, 0.0
-        ty, ids, f = d.efc_type[:n].tolist(), d.efc_id[:n].tolist(), d.efc_force[:n].tolist()
         dof0, dof1 = self._wheel_dofs
         out0 = out1 = 0.0
+        if self._dof_friction_rows_only:
+            # rows ne .. ne + nf - 1 are the dofs' friction-loss rows (no tendon has friction loss)
+            ne, nf = d.ne, d.nf
+            if nf:
+                ids, f = d.efc_id[ne:ne + nf].tolist(), d.efc_force[ne:ne + nf].tolist()
+                for row in range(nf):
+                    if ids[row] == dof0:
+                        out0 = f[row]
+                    elif ids[row] == dof1:
+                        out1 = f[row]
+            return out0, out1
+        n = min(d.nefc, 4)
+        ty, ids, f = d.efc_type[:n].tolist(), d.efc_id[:n].tolist(), d.efc_force[:n].tolist()
         for row in range(n):
             if ty[row] != self._fl_type:
                 break
@@ -435,14 +445,13 @@ class _Eq9:
 
 
 def _reading_row(p: Params, path: Path, d: mujoco.MjData, last_sign: float) -> tuple:
-    qpos = d.qpos
-    w, x, y, z = qpos[3:7].tolist()
+    x0, y0, _, w, x, y, z = d.qpos[:7].tolist()
     psi = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))  # the yaw of _quat_to_rpy
     if not path.scalar_ok:
-        r = sensor.read(p, path, qpos[0], qpos[1], psi, last_sign)
+        r = sensor.read(p, path, x0, y0, psi, last_sign)
         return float(r.Delta), float(r.sensor_x), float(r.sensor_y), bool(r.lost)
-    Delta, raw, sx, sy = sensor.read_scalar(p, path, float(qpos[0]), float(qpos[1]), psi, float(last_sign))
-    return Delta, sx, sy, sensor.lost_scalar(Delta, raw)
+    Delta, raw, sx, sy = sensor.read_scalar(p, path, x0, y0, psi, last_sign)
+    return Delta, sx, sy, not abs(raw) <= abs(Delta) + 1e-12  # sensor.lost_scalar
 
 
 def run_scenario(p: Params, scenario: Scenario, duration_s: float | None = None,

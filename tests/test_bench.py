@@ -78,7 +78,8 @@ def test_table_lists_every_entry():
     entries = [bench._entry("mujoco_runner_vs_bare", 0.7, "ratio of steps/s", 0.6, "higher",
                             {"runner_steps_per_s": 30000.0, "bare_steps_per_s": 43000.0}, "m"),
                bench._entry("study_jobs2_vs_jobs1", 1.5, "speed-up", 1.7, "higher",
-                            {"points": 15, "jobs1_wall_s": 90.0, "jobs2_wall_s": 60.0}, "m")]
+                            {"points": 15, "jobs1_wall_s": 90.0, "jobs2_wall_s": 60.0,
+                             "machine_parallel_ceiling": {"ceiling_speedup": 1.9}}, "m")]
     table = bench.format_table(entries)
     assert "mujoco_runner_vs_bare" in table and "yes" in table and "NO" in table
     assert [e["met"] for e in entries] == [True, False]
