@@ -41,8 +41,9 @@ class Instant:
     N2: np.ndarray  # N
 
 
-def solve(p: Params, V, Omega, i1, i2, s1, s2) -> Instant:
-    """Solve eqs. (3)-(5) for the accelerations, friction torques and normal forces."""
+def solve_lu(p: Params, V, Omega, i1, i2, s1, s2) -> Instant:
+    """The system of the module docstring assembled as written and solved by LU: the reference
+    that `solve` (by elimination, several times faster) is tested against."""
     V, Omega, i1, i2, s1, s2 = np.broadcast_arrays(*(np.asarray(v, float) for v in (V, Omega, i1, i2, s1, s2)))
     F, T = eq.drive_terms(p, V, Omega, i1, i2)
     N10, N20, d1, d2 = eq.normal_forces_affine(p, V, Omega)
@@ -68,6 +69,48 @@ def solve(p: Params, V, Omega, i1, i2, s1, s2) -> Instant:
     Vdot, Omegadot, Mfr1, Mfr2 = np.moveaxis(z, -1, 0)
     N1, N2 = eq.normal_forces(p, V, Omega, Omegadot)
     return Instant(Vdot, Omegadot, Mfr1, Mfr2, N1, N2)
+
+
+def solve(p: Params, V, Om, i1, i2, s1, s2) -> Instant:
+    """Solve eqs. (3)-(5) for the accelerations, friction torques and normal forces.
+
+    The linear system of the module docstring, by elimination: each of the four mode combinations
+    has a one-line solution in Omegadot, so an instant costs a few array operations (scalars or a
+    batch) instead of an LU factorisation. Agrees with `solve_lu` to rounding
+    (``tests/test_analytic_equations.py``)."""
+    V, Om, i1, i2, s1, s2 = np.broadcast_arrays(*(np.asarray(v, float) for v in (V, Om, i1, i2, s1, s2)))
+    F, T = eq.drive_terms(p, V, Om, i1, i2)
+    N10, N20, d1, d2 = eq.normal_forces_affine(p, V, Om)
+    # rolling wheel k (eqs. 4, 5): Mfr_k = alpha_k + beta_k Omegadot
+    ds1, ds2 = p.delta * s1, p.delta * s2
+    a1, b1, a2, b2 = -ds1 * N10, -ds1 * d1, -ds2 * N20, -ds2 * d2
+    r, l, m, J = p.r, p.l, p.m, p.J
+    l_r = l / r
+    roll1, roll2 = s1 != 0, s2 != 0
+    if roll1.all() and roll2.all():  # the common case: both wheels rolling
+        Od = (T + l_r * (a1 - a2)) / (J - l_r * (b1 - b2))
+        M1, M2 = a1 + b1 * Od, a2 + b2 * Od
+        Vd = (F + (M1 + M2) / r) / m
+        N1, N2 = eq.normal_forces(p, V, Om, Od)
+        return Instant(Vd, Od, M1, M2, N1, N2)
+    ml2 = m * l * l
+    with np.errstate(divide="ignore", invalid="ignore"):
+        Od_rr = (T + l_r * (a1 - a2)) / (J - l_r * (b1 - b2))  # both rolling
+        Od_1 = (T - l * F - 2 * l_r * a2) / (J + ml2 + 2 * l_r * b2)  # wheel 1 at rest
+        Od_2 = (T + l * F + 2 * l_r * a1) / (J + ml2 - 2 * l_r * b1)  # wheel 2 at rest
+    zero = np.zeros_like(V)
+    Od = np.where(roll1, np.where(roll2, Od_rr, Od_2), np.where(roll2, Od_1, zero))
+    M1 = np.where(roll1, a1 + b1 * Od, 0.0)
+    M2 = np.where(roll2, a2 + b2 * Od, 0.0)
+    M1 = np.where(~roll1 & roll2, -r * m * l * Od - r * F - M2, M1)
+    M2 = np.where(roll1 & ~roll2, r * m * l * Od - r * F - M1, M2)
+    both = ~roll1 & ~roll2  # at rest: Vdot = Omegadot = 0, the reactions hold F and T
+    M1 = np.where(both, -0.5 * r * (F + T / l), M1)
+    M2 = np.where(both, -0.5 * r * (F - T / l), M2)
+    Vd = np.where(roll1 & roll2, (F + (M1 + M2) / r) / m, np.where(roll1, l * Od, -l * Od))
+    Vd = np.where(both, zero, Vd)
+    N1, N2 = eq.normal_forces(p, V, Om, Od)
+    return Instant(Vd, Od, M1, M2, N1, N2)
 
 
 def choose_modes(p: Params, V, Omega, i1, i2, hint=(0.0, 0.0)):

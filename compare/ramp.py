@@ -57,10 +57,9 @@ class Ramp:
         return V, V / self.radius, self.alpha, self.alpha / self.radius
 
 
-def required_currents(p: Params, V, Omega, Vdot, Omegadot):
-    """i1, i2 (A) that make the reduced model (consistent reading of eq. 3) perform the motion,
-    both wheels rolling forward."""
-    q = p.replace(gyroscopic="consistent")
+def required_currents(q: Params, V, Omega, Vdot, Omegadot):
+    """i1, i2 (A) that make the reduced model with parameters `q` perform the motion, both wheels
+    rolling forward (the ramps pass the consistent reading of eq. 3)."""
     N1, N2 = eq.normal_forces(q, V, Omega, Omegadot)  # eq. (5)
     Mfr1, Mfr2 = eq.rolling_friction_rolling(q, N1, 1.0), eq.rolling_friction_rolling(q, N2, 1.0)  # eq. (4)
     nc_r = q.n * q.c / q.r
@@ -75,10 +74,12 @@ def ramp_scenario(p: Params, ramp: Ramp, name: str = "ramp") -> Scenario:
     if not ramp.radius > p.l:
         raise ValueError(f"radius {ramp.radius} m must exceed l = {p.l} m (both wheels forward)")
 
+    q = p.replace(gyroscopic="consistent")  # once: building a Params validates every field
+
     def voltages(pp: Params, t: float) -> tuple[float, float]:
         h = 1e-4
-        i = required_currents(p, *ramp.motion(t))
-        i_next = required_currents(p, *ramp.motion(t + h))
+        i = required_currents(q, *ramp.motion(t))
+        i_next = required_currents(q, *ramp.motion(t + h))
         V, Om, _, _ = ramp.motion(t)
         e1, e2 = eq.back_emf(p, V, Om)  # eq. (3), circuit rows: U = L di/dt + R i + e
         return (float(p.L * (i_next[0] - i[0]) / h + p.R * i[0] + e1),

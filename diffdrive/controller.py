@@ -13,5 +13,8 @@ def voltages(p: Params, Delta):
     Delta in metres; k acts per `delta_unit` of Delta (the paper leaves the unit open), so the
     gain per metre is ``k / delta_unit``. Returns (U1, U2) in volts.
     """
+    if isinstance(Delta, float) and isinstance(p.U0, float):  # one robot: plain floats, no array overhead
+        kD = p.k_SI * Delta  # eq. (9)
+        return min(max(p.U0 + kD, -p.U_max), p.U_max), min(max(p.U0 - kD, -p.U_max), p.U_max)
     kD = p.k_SI * np.asarray(Delta, float)  # eq. (9)
     return np.clip(p.U0 + kD, -p.U_max, p.U_max), np.clip(p.U0 - kD, -p.U_max, p.U_max)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from analytic import dynamics
-from analytic.batched import ParamBatch, solve_instant
+from analytic.batched import ParamBatch
 from diffdrive import bench, controller, sensor
 from diffdrive.params import Params
 from diffdrive.path import Path, s_curve
@@ -51,7 +51,8 @@ def test_scalar_bar_offset_equals_vectorised():
 
 
 @pytest.mark.parametrize("gyro", ["as_printed", "consistent"])
-def test_batched_elimination_equals_dynamics_solve(paper, gyro):
+def test_elimination_equals_lu_solve(paper, gyro):
+    """`dynamics.solve` (elimination, scalars and batches) against the system solved by LU."""
     rng = np.random.default_rng(2)
     B = 500
     p = ParamBatch([paper.replace(gyroscopic=gyro, delta=paper.delta * rng.uniform(0, 3), U0=rng.uniform(2, 8))
@@ -59,7 +60,7 @@ def test_batched_elimination_equals_dynamics_solve(paper, gyro):
     state = [rng.uniform(-2, 3, B), rng.uniform(-2, 2, B), rng.uniform(-5, 5, B), rng.uniform(-5, 5, B)]
     for modes in ([rng.choice([-1.0, 0.0, 1.0], B), rng.choice([-1.0, 0.0, 1.0], B)],  # every combination
                   [np.ones(B), -np.ones(B)]):  # the both-rolling fast path
-        a, b = dynamics.solve(p, *state, *modes), solve_instant(p, *state, *modes)
+        a, b = dynamics.solve_lu(p, *state, *modes), dynamics.solve(p, *state, *modes)
         for f in ("Vdot", "Omegadot", "Mfr1", "Mfr2", "N1", "N2"):
             x, y = getattr(a, f), getattr(b, f)
             assert np.max(np.abs(x - y) / (1 + np.abs(x))) < ROUNDING_TOL, f
