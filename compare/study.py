@@ -26,7 +26,7 @@ from compare.executor import run_points
 from compare.tolerances import EQ5_MAX_TOL, EQ5_RMS_TOL, ONSET_RATIO_TOL
 from diffdrive.errors import UserError
 from diffdrive.params import Params
-from diffdrive.results import RunResult, atomic_dir, versions
+from diffdrive.results import RunResult, atomic_dir, json_ready, versions
 from diffdrive.scenarios import get
 
 RUN_SCENARIOS = ("static", "step-steer", "s-curve")
@@ -56,11 +56,9 @@ def _describe(pt: dict) -> str:
 
 
 def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = "diffdrive study",
-              executor: str = "local", scheduler: str | None = None, report: bool = True) -> dict:
+              executor: str = "local", scheduler: str | None = None) -> dict:
     """Run the whole study on the paper's parameters into `out_dir`; returns summary.json's content.
-
-    Then (report=True) writes the recordings (``recordings/*.rrd``) and the report
-    (``report.md``, ``report.html``) from the folder, as `diffdrive report` would."""
+    (`diffdrive study` then renders the report and the recordings from the folder: `reports`.)"""
     p = Params()
     t_start = time.perf_counter()
     mode = "quick" if quick else "full"
@@ -130,13 +128,7 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
         for row, (_, v) in zip(boundary_rows, ramps, strict=True):
             v["series"].to_parquet(tmp / row["series_file"], index=False)
         summary["wall_s"] = time.perf_counter() - t_start
-        (tmp / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2, allow_nan=False))
-    if report:
-        from reports.recording import record_study
-        from reports.report import build_report
-
-        record_study(out_dir)
-        build_report(out_dir)
+        (tmp / "summary.json").write_text(json.dumps(json_ready(summary), indent=2, allow_nan=False))
     passed = sum(v["passed"] for v in verdicts)
     print(f"study written to {out_dir}: {passed}/{len(verdicts)} verdicts passed, {len(failures)} failed point(s), "
           f"{summary['wall_s']:.0f} s", file=sys.stderr)
@@ -291,15 +283,3 @@ def _onset_verdicts(rows: list[dict]) -> list[dict]:
             same = r["mujoco_onset_kind"] == r["extended_onset_kind"]
             out.append(_verdict("8-ext", where, "first_onset_kind_matches", float(same), 0.0, "1", same))
     return out
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None if np.isnan(obj) else ("inf" if obj > 0 else "-inf")
-    return obj

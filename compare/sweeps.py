@@ -15,7 +15,7 @@ from compare import boundaries, delta_sweep, runners
 from compare.executor import run_points
 from diffdrive.errors import UserError
 from diffdrive.params import Params
-from diffdrive.results import atomic_dir, versions
+from diffdrive.results import atomic_dir, json_ready, versions
 
 SWEEPS = ("delta-sweep", "boundary-map", "liftoff")
 
@@ -60,9 +60,7 @@ def run_sweep(name: str, model: str, out_dir, quick: bool = False, jobs: int = 1
         table.to_parquet(tmp / "sweep.parquet", index=False)
         summary = {"scenario": name, "model": model, "params": p.to_dict(), "rows": rows, "failures": failures,
                    "versions": versions()}
-        from compare.study import _jsonable
-
-        (tmp / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2, allow_nan=False))
+        (tmp / "summary.json").write_text(json.dumps(json_ready(summary), indent=2, allow_nan=False))
     if failures:
         raise UserError(f"{len(failures)} of {len(points)} point(s) failed (recorded in {out_dir}/summary.json)")
     return table

@@ -95,8 +95,20 @@ def _cmd_study(args) -> None:
 
     if args.executor == "dask" and not args.scheduler:
         raise UserError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
-    run_study(out_dir=Path(args.out), quick=args.quick, jobs=args.jobs, command=" ".join(["diffdrive"] + sys.argv[1:]),
+    out = Path(args.out)
+    run_study(out_dir=out, quick=args.quick, jobs=args.jobs, command=" ".join(["diffdrive"] + sys.argv[1:]),
               executor=args.executor, scheduler=args.scheduler)
+    publish(out)
+
+
+def publish(study_dir: Path) -> None:
+    """The recordings and the report of a finished study folder (its data are already safe on disk)."""
+    from reports.recording import record_study
+    from reports.report import build_report
+
+    record_study(study_dir)
+    out = build_report(study_dir)
+    print(f"report: {out['html']}, recordings: {study_dir / 'recordings'}", file=sys.stderr)
 
 
 def _cmd_report(args) -> None:
