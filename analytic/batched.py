@@ -118,7 +118,7 @@ def simulate_batch(params: list[Params], scenario: Scenario, duration_s: float |
         U1, U2, reading = model.inputs(p, scenario, t, Y, last_sign)
         if step % log_every == 0 or step == n_steps:
             s1, s2 = _modes(p, Y[:, IV], Y[:, IOM], Y[:, II1], Y[:, II2])  # the logged modes
-            logs.append(model.signals(p, scenario, t, Y, s1, s2, last_sign))
+            logs.append(model.signals(p, scenario, t, Y, s1, s2, last_sign, known_inputs=(U1, U2, reading)))
             _first_crossings(p, logs[-1], t, first)
         if step == n_steps or not active.any():
             break

@@ -54,9 +54,10 @@ def derivative(p: Params, Y, U1, U2, s1, s2):
     return dY, inst
 
 
-def signals(p: Params, scenario: Scenario, t, Y, s1, s2, last_sign=1.0) -> dict[str, np.ndarray]:
-    """All logged columns (``diffdrive.results.SHARED_COLUMNS`` and more) for rows (t, Y)."""
-    U1, U2, reading = inputs(p, scenario, t, Y, last_sign)
+def signals(p: Params, scenario: Scenario, t, Y, s1, s2, last_sign=1.0, known_inputs=None) -> dict[str, np.ndarray]:
+    """All logged columns (``diffdrive.results.SHARED_COLUMNS`` and more) for rows (t, Y).
+    `known_inputs`: the (U1, U2, reading) of `inputs` for these rows, if the caller has them."""
+    U1, U2, reading = known_inputs or inputs(p, scenario, t, Y, last_sign)
     _, inst = derivative(p, Y, U1, U2, s1, s2)
     V, Om = Y[..., IV], Y[..., IOM]
     phi1dot, phi2dot = eq.wheel_rates(p, V, Om)
