@@ -141,13 +141,18 @@ def choose_modes(p: Params, V, Omega, i1, i2, hint=(0.0, 0.0)):
     return float(s[0]), float(s[1])
 
 
+def accelerations_C1(p: Params, V, Omega, Vdot, Omegadot):
+    """C1's acceleration in the body frame, (a_x, a_y), m/s^2, from rigid-body kinematics."""
+    return Vdot - p.a * Omega**2, eq.lateral_acceleration(p, V, Omega, Omegadot)
+
+
 def curvature_C1(p: Params, V, Omega, Vdot, Omegadot):
     """Signed curvature of C1's path (positive turning left), 1/m; 0 where C1 is at rest.
 
     C1 moves with (V, a Omega) and accelerates with (Vdot - a Omega^2, V Omega + a Omegadot) in
     the body frame; kappa = (v x a) / |v|^3 (for steady motion, 1/rho of eq. 6)."""
     vx, vy = V, p.a * Omega
-    ax, ay = Vdot - p.a * Omega**2, V * Omega + p.a * Omegadot
+    ax, ay = accelerations_C1(p, V, Omega, Vdot, Omegadot)
     speed2 = vx**2 + vy**2
     with np.errstate(divide="ignore", invalid="ignore"):
         k = (vx * ay - vy * ax) / speed2**1.5

@@ -40,12 +40,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from analytic import equations as eq
+from analytic.dynamics import accelerations_C1
 from diffdrive.params import Params
-
-
-def accelerations_C1(p: Params, V, Omega, Vdot, Omegadot):
-    """C1's acceleration in the body frame, (a_x, a_y), m/s^2, from rigid-body kinematics."""
-    return Vdot - p.a * Omega**2, eq.lateral_acceleration(p, V, Omega, Omegadot)
 
 
 def product_of_inertia_xz(p: Params) -> float:

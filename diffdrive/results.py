@@ -84,13 +84,13 @@ class RunResult:
 
     def final(self) -> dict:
         """The last row, by column name."""
-        return {c: _json_number(v[-1]) for c, v in self.columns.items()}
+        return json_ready({c: v[-1] for c, v in self.columns.items()})
 
     def summary(self) -> dict:
         return {
             "scenario": self.scenario,
             "model": self.model,
-            "params": {k: _json_number(v) for k, v in self.params.to_dict().items()},
+            "params": json_ready(self.params.to_dict()),
             "final": self.final(),
             "events": [asdict(e) for e in self.events],
             "versions": versions(),
@@ -119,17 +119,6 @@ class RunResult:
             self.to_pandas().to_parquet(tmp / "timeseries.parquet", index=False)
             (tmp / "summary.json").write_text(json.dumps(self.summary(), indent=2, allow_nan=False))
         return Path(out_dir)
-
-
-def _json_number(v):
-    if isinstance(v, str):
-        return v
-    v = float(v)
-    if math.isnan(v):
-        return None
-    if math.isinf(v):
-        return "inf" if v > 0 else "-inf"
-    return v
 
 
 def versions() -> dict:

@@ -1,7 +1,6 @@
 """Run the MuJoCo contact model: scenarios, custom open-loop inputs, custom paths.
 
-The controller is the shared one (``diffdrive.sensor`` + eq. (9) of ``diffdrive.controller``, here in
-its scalar form `_Eq9`),
+The controller is the shared one (``diffdrive.sensor`` + eq. (9) of ``diffdrive.controller``),
 sampled at ``p.control_rate`` Hz and held between samples (zero-order hold); between two control
 ticks MuJoCo advances ``nstep = 1 / (control_rate * timestep)`` steps in one ``mj_step`` call.
 
@@ -25,7 +24,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from diffdrive import sensor
+from diffdrive import controller, sensor
 from diffdrive.errors import UserError
 from diffdrive.params import Params
 from diffdrive.path import Path
@@ -367,7 +366,6 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     reached = x_stop is None
     d = sim.d
     qpos = d.qpos
-    eq9 = _Eq9(p)
     U_max = float(p.U_max)
     limited = math.isfinite(U_max)
     dt_tick = sim.dt_tick
@@ -386,7 +384,7 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
             Delta = rd[0]
             if Delta != 0:
                 last_sign = math.copysign(1.0, Delta)
-            U1, U2 = eq9(Delta)
+            U1, U2 = controller.voltages(p, Delta)  # eq. (9), its float path
         else:
             rd = None
             U1, U2 = voltages(p, t)
@@ -427,21 +425,6 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     events.append(Event(float(columns["t_s"][-1]), "end", end_detail))
     events.sort(key=lambda e: e.t_s)
     return RunResult(name, "mujoco", p, columns, events, extra)
-
-
-class _Eq9:
-    """``diffdrive.controller.voltages`` for one float reading, with Python floats: the same
-    operations (U0 +- k_SI Delta, clipped to +-U_max) without NumPy's per-call overhead, which on
-    a 2-vector costs more than the two MuJoCo steps of a control tick (equality with the shared
-    controller: ``tests/test_bench.py``)."""
-
-    def __init__(self, p: Params):
-        self.k, self.U0, self.U_max = float(p.k_SI), float(p.U0), float(p.U_max)
-
-    def __call__(self, Delta: float) -> tuple[float, float]:
-        kD = self.k * Delta  # eq. (9)
-        lim = self.U_max
-        return min(max(self.U0 + kD, -lim), lim), min(max(self.U0 - kD, -lim), lim)
 
 
 def _reading_row(p: Params, path: Path, d: mujoco.MjData, last_sign: float) -> tuple:

@@ -11,7 +11,6 @@ from analytic.batched import ParamBatch
 from diffdrive import bench, controller, sensor
 from diffdrive.params import Params
 from diffdrive.path import Path, s_curve
-from mujoco_model.run import _Eq9
 
 ROUNDING_TOL = 1e-12  # relative: the same equations, evaluated in another order
 
@@ -69,10 +68,10 @@ def test_elimination_equals_lu_solve(paper, gyro):
 @pytest.mark.parametrize("U_max", [math.inf, 5.0])
 def test_scalar_controller_equals_shared(paper, U_max):
     p = paper.replace(U_max=U_max)
-    eq9 = _Eq9(p)
-    for Delta in np.linspace(-0.15, 0.15, 61):
-        U1, U2 = controller.voltages(p, Delta)
-        assert eq9(float(Delta)) == (float(U1), float(U2))
+    Deltas = np.linspace(-0.15, 0.15, 61)
+    U1, U2 = controller.voltages(p, Deltas)  # the array path
+    for k, Delta in enumerate(Deltas):
+        assert controller.voltages(p, float(Delta)) == (float(U1[k]), float(U2[k]))  # the float path
 
 
 def test_table_lists_every_entry():
