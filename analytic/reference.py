@@ -52,7 +52,7 @@ def simulate(p: Params, scenario: Scenario, duration_s: float | None = None,
     y = model.initial_state(scenario)
     t = 0.0
     last_sign = 1.0
-    modes = _modes_at(p, scenario, t, y, last_sign, (0.0, 0.0))
+    modes = _modes_at(p, y, (0.0, 0.0))
     events: list[Event] = []
     segments = []  # (t0, t1, dense, modes, last_sign)
     stopped = False
@@ -68,7 +68,7 @@ def simulate(p: Params, scenario: Scenario, duration_s: float | None = None,
             if t >= t_end:
                 break
             # an input discontinuity: restart there, with the modes the new inputs give
-            modes = _modes_at(p, scenario, t, y, last_sign, modes)
+            modes = _modes_at(p, y, modes)
             continue
         kind, k = fired.terminal
         if kind == "x_stop":
@@ -82,7 +82,7 @@ def simulate(p: Params, scenario: Scenario, duration_s: float | None = None,
         if kind == "wheel_stops":
             _zero_wheel_speed(p, y, k)
             hint[k] = -modes[k]
-            new = _modes_at(p, scenario, t, y, last_sign, tuple(hint))
+            new = _modes_at(p, y, tuple(hint))
         else:  # "wheel_breaks_free": the reaction reached delta N_k, the wheel starts rolling
             new = _break_free(p, y, modes, k)
         for j in (0, 1):
@@ -105,7 +105,7 @@ def _mode_name(s: float) -> str:
     return {1.0: "rolling forward", -1.0: "rolling backward", 0.0: "at rest"}[float(s)]
 
 
-def _modes_at(p, scenario, t, y, last_sign, hint):
+def _modes_at(p, y, hint):
     # the currents do not jump, so the modes follow from the state as it is
     return dynamics.choose_modes(p, y[IV], y[IOM], y[model.II1], y[model.II2], hint)
 
@@ -213,8 +213,6 @@ def _sample(p, scenario, segments, rate, event_times):
     for i, (t0, t1, dense, modes, last_sign) in enumerate(segments):
         last = i == len(segments) - 1
         sel = grid[(grid >= t0) & ((grid < t1) | last)]
-        if i == 0:
-            sel = sel[sel >= t0]
         if len(sel) == 0:
             continue
         Y = dense(sel).T
