@@ -38,8 +38,10 @@ DEFAULT_DT = 1e-3  # s: 1 kHz, the control rate of the MuJoCo runs too
 
 
 class ParamBatch:
-    """B parameter sets as arrays of shape (B,), usable wherever a `Params` is (same attribute and
-    property names), so the one implementation of each equation serves the batch as well."""
+    """B parameter sets, usable wherever a `Params` is (same attribute and property names), so the
+    one implementation of each equation serves the batch as well. A field that varies across the
+    batch is an array of shape (B,); a field that all sets share stays a float (it broadcasts the
+    same, and the per-step arithmetic on it is then scalar instead of B-wide)."""
 
     def __init__(self, params: list[Params]):
         if not params:
@@ -51,7 +53,9 @@ class ParamBatch:
         self.items = list(params)
         for fl in fields(Params):
             if fl.name != "gyroscopic":
-                setattr(self, fl.name, np.array([getattr(p, fl.name) for p in params], float))
+                values = np.array([getattr(p, fl.name) for p in params], float)
+                same = np.all(values == values[0]) or np.all(np.isnan(values))
+                setattr(self, fl.name, float(values[0]) if same else values)
 
     def __len__(self) -> int:
         return len(self.items)
@@ -140,18 +144,20 @@ def simulate_batch(params: list[Params], scenario: Scenario, duration_s: float |
 
 def _modes(p, V, Om, i1, i2):
     """Wheel modes per item: the sign of each wheel's speed, or 0 (at rest) / breakaway at rest."""
-    w = np.stack([V + p.l * Om, V - p.l * Om])
-    s = np.where(np.abs(w) > dynamics.REST_SPEED, np.sign(w), 0.0)
-    s = np.where((s == 0) & (p.delta == 0), 1.0, s)  # nothing holds a wheel without rolling friction
+    s = []
+    for w in (V + p.l * Om, V - p.l * Om):
+        sk = np.where(np.abs(w) > dynamics.REST_SPEED, np.sign(w), 0.0)
+        s.append(np.where((sk == 0) & (p.delta == 0), 1.0, sk))  # nothing holds a wheel without rolling friction
+    s1, s2 = s
     for _ in range(2):
-        if not np.any(s == 0):
+        rest1, rest2 = s1 == 0, s2 == 0
+        if not (rest1.any() or rest2.any()):
             break
-        inst = dynamics.solve(p, V, Om, i1, i2, s[0], s[1])
-        Mfr = np.stack([inst.Mfr1, inst.Mfr2])
-        N = np.stack([inst.N1, inst.N2])
-        release = (s == 0) & (np.abs(Mfr) > eq.stick_threshold(p, N))
-        s = np.where(release, -np.sign(Mfr), s)
-    return s[0], s[1]
+        inst = dynamics.solve(p, V, Om, i1, i2, s1, s2)
+        # a wheel at rest breaks away when its reaction exceeds what rolling friction holds
+        s1 = np.where(rest1 & (np.abs(inst.Mfr1) > eq.stick_threshold(p, inst.N1)), -np.sign(inst.Mfr1), s1)
+        s2 = np.where(rest2 & (np.abs(inst.Mfr2) > eq.stick_threshold(p, inst.N2)), -np.sign(inst.Mfr2), s2)
+    return s1, s2
 
 
 def _step(p, Y, U1, U2, dt, decay, mean_factor):
@@ -173,20 +179,19 @@ def _step(p, Y, U1, U2, dt, decay, mean_factor):
     a2, b2 = acc(V + dt * a1, Om + dt * b1)
     V_new, Om_new = V + 0.5 * dt * (a1 + a2), Om + 0.5 * dt * (b1 + b2)
     # eq. (4): a rolling wheel does not pass through zero speed within a step; it stops there
-    w_old = np.stack([V + p.l * Om, V - p.l * Om])
-    w_new = np.stack([V_new + p.l * Om_new, V_new - p.l * Om_new])
-    s = np.stack([s1, s2])
-    w_new = np.where((s != 0) & (s * w_new < 0), 0.0, w_new)
-    w_new = np.where(s == 0, 0.0, w_new) if np.any(s == 0) else w_new
-    V_new, Om_new = (w_new[0] + w_new[1]) / 2, (w_new[0] - w_new[1]) / (2 * p.l)
+    w1_old, w2_old = V + p.l * Om, V - p.l * Om
+    w1, w2 = V_new + p.l * Om_new, V_new - p.l * Om_new
+    w1 = np.where(s1 * w1 <= 0, 0.0, w1)  # s = 0 (at rest) stays at rest; s w < 0 stops
+    w2 = np.where(s2 * w2 <= 0, 0.0, w2)
+    V_new, Om_new = (w1 + w2) / 2, (w1 - w2) / (2 * p.l)
     out = Y.copy()
     psi_mid = Y[:, IPSI] + 0.25 * dt * (Om + Om_new)
     V_mid = 0.5 * (V + V_new)
     out[:, IX] += dt * V_mid * np.cos(psi_mid)  # eq. (2)
     out[:, IY] += dt * V_mid * np.sin(psi_mid)
     out[:, IPSI] += 0.5 * dt * (Om + Om_new)
-    out[:, IPHI1] += 0.5 * dt * (w_old[0] + w_new[0]) / p.r  # eq. (1)
-    out[:, IPHI2] += 0.5 * dt * (w_old[1] + w_new[1]) / p.r
+    out[:, IPHI1] += 0.5 * dt * (w1_old + w1) / p.r  # eq. (1)
+    out[:, IPHI2] += 0.5 * dt * (w2_old + w2) / p.r
     out[:, IV], out[:, IOM] = V_new, Om_new
     out[:, II1], out[:, II2] = i_new
     return out

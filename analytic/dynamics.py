@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from analytic import equations as eq
+from diffdrive.arrays import float_arrays
 from diffdrive.params import Params
 
 # |phi_k dot| r below which a wheel counts as at rest when modes are chosen, m/s
@@ -78,7 +79,7 @@ def solve(p: Params, V, Om, i1, i2, s1, s2) -> Instant:
     has a one-line solution in Omegadot, so an instant costs a few array operations (scalars or a
     batch) instead of an LU factorisation. Agrees with `solve_lu` to rounding
     (``tests/test_analytic_equations.py``)."""
-    V, Om, i1, i2, s1, s2 = np.broadcast_arrays(*(np.asarray(v, float) for v in (V, Om, i1, i2, s1, s2)))
+    V, Om, i1, i2, s1, s2 = float_arrays(V, Om, i1, i2, s1, s2)
     F, T = eq.drive_terms(p, V, Om, i1, i2)
     N10, N20, d1, d2 = eq.normal_forces_affine(p, V, Om)
     # rolling wheel k (eqs. 4, 5): Mfr_k = alpha_k + beta_k Omegadot
@@ -91,8 +92,7 @@ def solve(p: Params, V, Om, i1, i2, s1, s2) -> Instant:
         Od = (T + l_r * (a1 - a2)) / (J - l_r * (b1 - b2))
         M1, M2 = a1 + b1 * Od, a2 + b2 * Od
         Vd = (F + (M1 + M2) / r) / m
-        N1, N2 = eq.normal_forces(p, V, Om, Od)
-        return Instant(Vd, Od, M1, M2, N1, N2)
+        return Instant(Vd, Od, M1, M2, N10 + d1 * Od, N20 + d2 * Od)  # eq. (5), affine in Omegadot
     ml2 = m * l * l
     with np.errstate(divide="ignore", invalid="ignore"):
         Od_rr = (T + l_r * (a1 - a2)) / (J - l_r * (b1 - b2))  # both rolling
@@ -109,8 +109,7 @@ def solve(p: Params, V, Om, i1, i2, s1, s2) -> Instant:
     M2 = np.where(both, -0.5 * r * (F - T / l), M2)
     Vd = np.where(roll1 & roll2, (F + (M1 + M2) / r) / m, np.where(roll1, l * Od, -l * Od))
     Vd = np.where(both, zero, Vd)
-    N1, N2 = eq.normal_forces(p, V, Om, Od)
-    return Instant(Vd, Od, M1, M2, N1, N2)
+    return Instant(Vd, Od, M1, M2, N10 + d1 * Od, N20 + d2 * Od)  # eq. (5), affine in Omegadot
 
 
 def choose_modes(p: Params, V, Omega, i1, i2, hint=(0.0, 0.0)):

@@ -58,8 +58,8 @@ def signals(p: Params, scenario: Scenario, t, Y, s1, s2, last_sign=1.0, known_in
     """All logged columns (``diffdrive.results.SHARED_COLUMNS`` and more) for rows (t, Y).
     `known_inputs`: the (U1, U2, reading) of `inputs` for these rows, if the caller has them."""
     U1, U2, reading = known_inputs or inputs(p, scenario, t, Y, last_sign)
-    _, inst = derivative(p, Y, U1, U2, s1, s2)
     V, Om = Y[..., IV], Y[..., IOM]
+    inst = dynamics.solve(p, V, Om, Y[..., II1], Y[..., II2], s1, s2)
     phi1dot, phi2dot = eq.wheel_rates(p, V, Om)
     N1p, N2p = eq.normal_forces_printed(p, V, Om, inst.Omegadot)
     s1, s2 = np.broadcast_arrays(np.asarray(s1, float), np.asarray(s2, float), V)[:2]

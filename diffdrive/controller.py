@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from diffdrive.params import Params
@@ -17,4 +19,7 @@ def voltages(p: Params, Delta):
         kD = p.k_SI * Delta  # eq. (9)
         return min(max(p.U0 + kD, -p.U_max), p.U_max), min(max(p.U0 - kD, -p.U_max), p.U_max)
     kD = p.k_SI * np.asarray(Delta, float)  # eq. (9)
-    return np.clip(p.U0 + kD, -p.U_max, p.U_max), np.clip(p.U0 - kD, -p.U_max, p.U_max)
+    if isinstance(p.U_max, float) and p.U_max == math.inf:  # no driver limit (the default)
+        return p.U0 + kD, p.U0 - kD
+    return (np.minimum(np.maximum(p.U0 + kD, -p.U_max), p.U_max),  # np.clip, without its wrapper's cost
+            np.minimum(np.maximum(p.U0 - kD, -p.U_max), p.U_max))

@@ -15,6 +15,7 @@ from pathlib import Path as FsPath
 
 import numpy as np
 
+from diffdrive.arrays import float_arrays
 from diffdrive.errors import UserError
 
 _EPS = 1e-12
@@ -149,51 +150,69 @@ class Path:
 
     @cached_property
     def _vector_pieces(self) -> dict:
-        """Per-piece constants of `bar_offsets_xy` (built once per path)."""
+        """Per-piece constants of `bar_offsets_xy` (built once per path) as columns, so that they
+        broadcast against a batch laid out along the last (contiguous) axis: lines (nl, 1), arcs
+        (1, na, 1) against the (2, na, N) block of near and far roots."""
         e = self.P1 - self.P0
-        return {"p0x": self.P0[:, 0], "p0y": self.P0[:, 1], "ex": e[:, 0], "ey": e[:, 1],
-                "cx": self.C[:, 0], "cy": self.C[:, 1], "r2": self.rad**2, "sg": np.sign(self.dth),
-                "sweep": np.abs(self.dth)}
+        th0 = self.th0
+        if np.any(np.abs(th0) > np.pi):  # keeps (angle - th0) sg within [-2 pi, 2 pi]: one wrap
+            th0 = np.mod(th0 + np.pi, _TWO_PI) - np.pi
+        col, arc = (lambda v: v[:, None]), (lambda v: v[None, :, None])
+        return {"p0x": col(self.P0[:, 0]), "p0y": col(self.P0[:, 1]), "ex": col(e[:, 0]), "ey": col(e[:, 1]),
+                "cx": col(self.C[:, 0]), "cy": col(self.C[:, 1]), "r2": col(self.rad**2),
+                "th0": arc(th0), "sg": arc(np.sign(self.dth)), "sweep": arc(np.abs(self.dth)),
+                "root_sign": np.array([-1.0, 1.0])[:, None, None]}
 
     def bar_offsets_xy(self, ox, oy, dx, dy) -> np.ndarray:
-        """`bar_offsets` with the origin's and direction's components as separate arrays."""
+        """`bar_offsets` with the origin's and direction's components as separate arrays.
+
+        Every candidate crossing and its distance (inf where there is none) as one (n, N) block
+        for N queries, in the order straight pieces, each arc's near root, each arc's far root;
+        the nearest wins, the first of equal distances (the order of `bar_offset_scalar`). The
+        queries run along the contiguous axis, so a call costs a few dozen array operations on N
+        elements whatever the number of pieces (this is the batched integrator's sensor)."""
         k = self._vector_pieces
-        ox, oy, dx, dy = (np.asarray(v, float)[..., None] for v in (ox, oy, dx, dy))
-        shape = np.broadcast_shapes(ox.shape, oy.shape, dx.shape, dy.shape)[:-1]
-        # every candidate crossing and its distance (inf where there is none), in the order
-        # straight pieces, each arc's near root, each arc's far root; the nearest wins, the first
-        # of equal distances
-        cs, ca = [], []
+        ox, oy, dx, dy = float_arrays(ox, oy, dx, dy)
+        shape = ox.shape
+        if ox.ndim != 1:
+            ox, oy, dx, dy = (v.reshape(-1) for v in (ox, oy, dx, dy))  # (N,)
+        offs, dists = [], []
         if len(self.P0):
             ex, ey = k["ex"], k["ey"]
-            wx, wy = k["p0x"] - ox, k["p0y"] - oy
+            wx, wy = k["p0x"] - ox, k["p0y"] - oy  # (nl, N)
             den = _cross(dx, dy, ex, ey)
             ok = np.abs(den) > _EPS
-            den_safe = np.where(ok, den, 1.0)
-            s = _cross(wx, wy, ex, ey) / den_safe
-            t = _cross(wx, wy, dx, dy) / den_safe
-            ok = ok & (t >= -1e-9) & (t <= 1 + 1e-9)
-            cs.append(s)
-            ca.append(np.where(ok, np.abs(s), np.inf))
+            den = np.where(ok, den, 1.0)
+            s = _cross(wx, wy, ex, ey) / den
+            t = _cross(wx, wy, dx, dy) / den
+            offs.append(s)
+            dists.append(np.where(ok & (t >= -1e-9) & (t <= 1 + 1e-9), np.abs(s), np.inf))
         if len(self.C):
-            qx, qy = ox - k["cx"], oy - k["cy"]
+            qx, qy = ox - k["cx"], oy - k["cy"]  # (na, N)
             b = dx * qx + dy * qy
-            disc = b**2 - ((qx * qx + qy * qy) - k["r2"])
-            root = np.sqrt(np.maximum(disc, 0.0))
-            hit = disc >= 0
-            for s in (-b - root, -b + root):
-                u = np.mod((np.arctan2(qy + s * dy, qx + s * dx) - self.th0) * k["sg"], _TWO_PI)
-                within = (u <= k["sweep"] + 1e-9) | (u >= _TWO_PI - 1e-9)
-                cs.append(s)
-                ca.append(np.where(hit & within, np.abs(s), np.inf))
-        if not cs:
+            disc = b * b - ((qx * qx + qy * qy) - k["r2"])
+            s = k["root_sign"] * np.sqrt(np.maximum(disc, 0.0)) - b  # (2, na, N): near, far root
+            u = (np.arctan2(qy + s * dy, qx + s * dx) - k["th0"]) * k["sg"]
+            u = np.where(u < 0, u + _TWO_PI, u)  # = u mod 2 pi here (|u| <= 2 pi), as `%` rounds it
+            within = (disc >= 0) & ((u <= k["sweep"] + 1e-9) | (u >= _TWO_PI - 1e-9))
+            offs.append(s.reshape(-1, len(ox)))
+            dists.append(np.where(within, np.abs(s), np.inf).reshape(-1, len(ox)))
+        if not offs:
             return np.full(shape, np.nan)
-        n = sum(c.shape[-1] for c in cs)
-        s = np.concatenate([np.broadcast_to(c, shape + c.shape[-1:]) for c in cs], axis=-1).reshape(-1, n)
-        a = np.concatenate([np.broadcast_to(c, shape + c.shape[-1:]) for c in ca], axis=-1).reshape(-1, n)
-        j = np.argmin(a, axis=-1)
-        rows = np.arange(len(j))
-        return np.where(np.isinf(a[rows, j]), np.nan, s[rows, j]).reshape(shape)
+        s = np.concatenate(offs) if len(offs) > 1 else offs[0]
+        a = np.concatenate(dists) if len(dists) > 1 else dists[0]
+        # the nearest crossing is +pmin or -nmin (the nearest ahead of and behind the origin): two
+        # reductions instead of an argmin along the short axis; s = +-a exactly, so the value is
+        # the same, and where the two are equally near the first in order wins, as in the scalar code
+        ahead = s >= 0
+        pmin = np.minimum.reduce(np.where(ahead, a, np.inf), axis=0)
+        nmin = np.minimum.reduce(np.where(ahead, np.inf, a), axis=0)
+        out = np.where(pmin < nmin, pmin, -nmin)
+        tie = (pmin == nmin) & (pmin < np.inf)
+        if tie.any():
+            cols = np.flatnonzero(tie)
+            out[cols] = s[np.argmin(a[:, cols], axis=0), cols]
+        return np.where(np.isinf(out), np.nan, out).reshape(shape)
 
     @cached_property
     def _scalar_pieces(self) -> tuple[tuple, tuple]:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from diffdrive.arrays import float_arrays
 from diffdrive.params import Params
 from diffdrive.path import Path
 
@@ -52,13 +53,13 @@ def read(p: Params, path: Path, x, y, psi, last_sign=1.0) -> Reading:
 
 def read_vectorised(p: Params, path: Path, x, y, psi, last_sign=1.0) -> Reading:
     """`read` for any broadcastable arrays, through `Path.bar_offsets`."""
-    x, y, psi = np.broadcast_arrays(*(np.asarray(v, float) for v in (x, y, psi)))
+    x, y, psi = float_arrays(x, y, psi)
     c, s = np.cos(psi), np.sin(psi)
     sx, sy = x + p.sensor_distance * c, y + p.sensor_distance * s  # `sensor_point`
     raw = path.bar_offsets_xy(sx, sy, -s, c)  # along y1, the bar's direction
     w = p.sensor_halfwidth
     fallback = w * np.sign(np.where(np.asarray(last_sign) == 0, 1.0, last_sign))
-    Delta = np.where(np.isnan(raw), fallback, np.clip(raw, -w, w))
+    Delta = np.where(np.isnan(raw), fallback, np.minimum(np.maximum(raw, -w), w))  # np.clip, cheaper
     return Reading(Delta, raw, sx, sy)
 
 

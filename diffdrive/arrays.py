@@ -1,0 +1,17 @@
+"""Small array helpers for the vectorised code paths (the batched integrator's inner loop)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def float_arrays(*values) -> tuple[np.ndarray, ...]:
+    """The arguments as float64 arrays of one broadcast shape (`np.broadcast_arrays` of
+    ``np.asarray(v, float)``), returned as they are when they already are such arrays: the
+    batched integrator's case, where the general path costs several microseconds a call."""
+    first = values[0]
+    if type(first) is np.ndarray and first.dtype == np.float64:
+        shape = first.shape
+        if all(type(v) is np.ndarray and v.dtype == np.float64 and v.shape == shape for v in values[1:]):
+            return values
+    return tuple(np.broadcast_arrays(*(np.asarray(v, float) for v in values)))
