@@ -47,15 +47,6 @@ TARGETS = {  # the issue's targets (ratio >= target, or time / memory <= target)
 }
 
 
-def _median_time(fn, repeats: int) -> tuple[float, list[float], object]:
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), times, out
-
-
 def _entry(name, value, unit, target, better, figures, method) -> dict:
     met = None if value is None else (value >= target if better == "higher" else value <= target)
     return {"name": name, "value": value, "unit": unit, "target": target,
@@ -71,15 +62,6 @@ def bench_mujoco(repeats: int) -> dict:
     from mujoco_model.run import Simulation, run_scenario
 
     p, sc = Params(), get("s-curve")
-    runs = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        res = run_scenario(p, sc, log_rate_hz=500.0)
-        runs.append((res.extra["mujoco"], time.perf_counter() - t0))
-    steps = runs[0][0]["steps"]
-    runner_sps = statistics.median(r[0]["steps_per_second"] for r in runs)
-    runner_total = statistics.median(r[1] for r in runs)
-
     sim = Simulation(p, sc.path, None, sc.start)  # the same build_model call as run_scenario's
     m, d = sim.m, sim.d
     d.ctrl[0] = d.ctrl[1] = p.U0
@@ -90,24 +72,31 @@ def bench_mujoco(repeats: int) -> dict:
         d.time = state0[4]
         mujoco.mj_forward(m, d)
 
-    def single():
+    def single(steps):
         for _ in range(steps):
             mujoco.mj_step(m, d)
 
-    def batched():
+    def batched(steps):
         for _ in range(steps // sim.nstep):
             mujoco.mj_step(m, d, sim.nstep)
 
-    bare = {}
-    for name, fn in (("one_step_per_call", single), ("nstep_per_call", batched)):
-        times = []
-        for _ in range(repeats):
+    # runner and bare loops alternate, repeat by repeat, so that a slow spell of a shared machine
+    # hits both sides of the ratio alike
+    runs, bare_times = [], {"one_step_per_call": [], "nstep_per_call": []}
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        res = run_scenario(p, sc, log_rate_hz=500.0)
+        runs.append((res.extra["mujoco"], time.perf_counter() - t0))
+        steps = runs[0][0]["steps"]
+        for name, fn in (("one_step_per_call", single), ("nstep_per_call", batched)):
             reset()
             t0 = time.perf_counter()
-            fn()
-            times.append(time.perf_counter() - t0)
-        n = steps if name == "one_step_per_call" else (steps // sim.nstep) * sim.nstep
-        bare[name] = n / statistics.median(times)
+            fn(steps)
+            bare_times[name].append(time.perf_counter() - t0)
+    runner_sps = statistics.median(r[0]["steps_per_second"] for r in runs)
+    runner_total = statistics.median(r[1] for r in runs)
+    bare = {"one_step_per_call": steps / statistics.median(bare_times["one_step_per_call"]),
+            "nstep_per_call": (steps // sim.nstep) * sim.nstep / statistics.median(bare_times["nstep_per_call"])}
     bare_sps = max(bare.values())  # the faster bare loop: the stricter comparison
     return _entry(
         "mujoco_runner_vs_bare", runner_sps / bare_sps, "ratio of steps/s", TARGETS["mujoco_runner_vs_bare"],
@@ -119,7 +108,8 @@ def bench_mujoco(repeats: int) -> dict:
         f"run_scenario(Params(), s-curve, log_rate_hz=500): steps / wall of its stepping loop (after build and "
         f"settle; closed loop, force logging, every log row), median of {repeats} runs; bare: the same number of "
         f"mujoco.mj_step calls (1 step per call, and {sim.nstep} steps per call) on a model built by the same "
-        f"build_model call, settled, ctrl = U0, median of {repeats}; ratio against the faster bare loop")
+        f"build_model call, settled, ctrl = U0, median of {repeats}; runner and bare loops alternate repeat by "
+        f"repeat; ratio against the faster bare loop")
 
 
 # ---- 2. batched integrator against the reference -------------------------------------------------
@@ -151,8 +141,17 @@ def bench_batched(ref_repeats: int, batch_repeats: int, compare_items: tuple[int
 
     sc = get("s-curve")
     ps = batch_params()
-    ref_med, ref_times, _ = _median_time(lambda: simulate(ps[0], sc), ref_repeats)
-    b_med, b_times, batch = _median_time(lambda: simulate_batch(ps, sc), batch_repeats)
+    ref_times, b_times, batch = [], [], None
+    for r in range(max(ref_repeats, batch_repeats)):  # alternating, as in bench_mujoco
+        if r < ref_repeats:
+            t0 = time.perf_counter()
+            simulate(ps[0], sc)
+            ref_times.append(time.perf_counter() - t0)
+        if r < batch_repeats:
+            t0 = time.perf_counter()
+            batch = simulate_batch(ps, sc)
+            b_times.append(time.perf_counter() - t0)
+    ref_med, b_med = statistics.median(ref_times), statistics.median(b_times)
     worst: dict[str, float] = {}
     for k in compare_items:
         for col, v in _disagreement(batch, k, simulate(ps[k], sc)).items():
@@ -168,7 +167,7 @@ def bench_batched(ref_repeats: int, batch_repeats: int, compare_items: tuple[int
         f"simulate_batch of {len(ps)} parameter sets (delta +-5 %, U0 +-1 %, dt 1 ms, log every 5 steps), median "
         f"of {batch_repeats}; runs/s = runs / wall. Disagreement: largest |batched - reference| after t = 10 ms "
         f"over items {list(compare_items)} (each also run with the reference), reference interpolated to the "
-        f"batched log times; t_stop_s: the x_stop crossing times")
+        f"batched log times; t_stop_s: the x_stop crossing times; reference and batched runs alternate")
 
 
 # ---- 3. the sweep stage with 2 processes against 1 -----------------------------------------------
@@ -377,9 +376,9 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> dict:
         print(f"bench: {label} ...", file=sys.stderr, flush=True)
         entries.append(fn())
 
-    step("MuJoCo runner vs bare mj_step", lambda: bench_mujoco(3 if quick else 5))
+    step("MuJoCo runner vs bare mj_step", lambda: bench_mujoco(5 if quick else 9))
     step("batched vs reference integrator",
-         lambda: bench_batched(2 if quick else 3, 1 if quick else 2, (0,) if quick else (0, 1, 2)))
+         lambda: bench_batched(3 if quick else 5, 2 if quick else 3, (0,) if quick else (0, 1, 2)))
     step("sweep stage, 2 jobs vs 1", lambda: bench_jobs(True))
     step("diffdrive study --quick", lambda: bench_study(True))
     if not quick:

@@ -17,6 +17,8 @@ def voltages(p: Params, Delta):
     """
     if isinstance(Delta, float) and isinstance(p.U0, float):  # one robot: plain floats, no array overhead
         kD = p.k_SI * Delta  # eq. (9)
+        if p.U_max == math.inf:  # no driver limit (the default)
+            return p.U0 + kD, p.U0 - kD
         return min(max(p.U0 + kD, -p.U_max), p.U_max), min(max(p.U0 - kD, -p.U_max), p.U_max)
     kD = p.k_SI * np.asarray(Delta, float)  # eq. (9)
     if isinstance(p.U_max, float) and p.U_max == math.inf:  # no driver limit (the default)

@@ -14,19 +14,57 @@ from functools import cached_property
 from pathlib import Path as FsPath
 
 import numpy as np
+from numba import njit
 
 from diffdrive.arrays import float_arrays
 from diffdrive.errors import UserError
 
 _EPS = 1e-12
 _TWO_PI = 2 * np.pi
-# paths with more pieces than this are intersected by the vectorised code even for one query
-# (a Python loop over a long polyline is slower than one NumPy pass)
-SCALAR_MAX_PIECES = 64
 
 
 def _cross(ax, ay, bx, by):
     return ax * by - ay * bx
+
+
+@njit(cache=True)
+def bar_offset_kernel(lines, arcs, ox, oy, dx, dy):
+    """The signed distance along (dx, dy) from (ox, oy) to the nearest crossing of the path given
+    by the tables of `Path._scalar_pieces`, NaN if the line misses it: one query, compiled.
+
+    The same formulas in the same order as `Path.bar_offsets_xy` (straight pieces first, then
+    each arc's near root, then each arc's far root; the first of equal distances wins), so the
+    two agree to rounding (``tests/test_bench.py``). Only a nearer candidate is tested for lying
+    on its piece.
+    """
+    best, best_s = math.inf, math.nan
+    for i in range(lines.shape[0]):
+        p0x, p0y, ex, ey = lines[i, 0], lines[i, 1], lines[i, 2], lines[i, 3]
+        den = dx * ey - dy * ex
+        if not abs(den) > _EPS:
+            continue
+        wx, wy = p0x - ox, p0y - oy
+        s = (wx * ey - wy * ex) / den
+        a = abs(s)
+        if a < best:
+            t = (wx * dy - wy * dx) / den
+            if t >= -1e-9 and t <= 1 + 1e-9:
+                best, best_s = a, s
+    for root_sign in (-1.0, 1.0):  # all near roots, then all far roots
+        for i in range(arcs.shape[0]):
+            cx, cy, r2, th0, sg, sweep = arcs[i, 0], arcs[i, 1], arcs[i, 2], arcs[i, 3], arcs[i, 4], arcs[i, 5]
+            qx, qy = ox - cx, oy - cy
+            b = dx * qx + dy * qy
+            disc = b * b - ((qx * qx + qy * qy) - r2)
+            if not disc >= 0:
+                continue
+            s = -b + root_sign * (math.sqrt(disc) if disc > 0.0 else 0.0)
+            a = abs(s)
+            if a < best:
+                u = ((math.atan2(qy + s * dy, qx + s * dx) - th0) * sg) % _TWO_PI  # Python's modulo
+                if u <= sweep + 1e-9 or u >= _TWO_PI - 1e-9:
+                    best, best_s = a, s
+    return best_s
 
 
 @dataclass(frozen=True)
@@ -215,63 +253,20 @@ class Path:
         return np.where(np.isinf(out), np.nan, out).reshape(shape)
 
     @cached_property
-    def _scalar_pieces(self) -> tuple[tuple, tuple]:
-        """The pieces as tuples of Python floats, for `bar_offset_scalar` (built once per path)."""
-        lines = tuple((float(a[0]), float(a[1]), float(b[0] - a[0]), float(b[1] - a[1]))
-                      for a, b in zip(self.P0, self.P1, strict=True))
-        arcs = tuple((float(c[0]), float(c[1]), float(r * r), float(t0), float(np.sign(dt)), float(abs(dt)))
-                     for c, r, t0, dt in zip(self.C, self.rad, self.th0, self.dth, strict=True))
-        return lines, arcs
-
-    @property
-    def scalar_ok(self) -> bool:
-        """Whether `bar_offset_scalar` is the faster way to intersect one bar with this path."""
-        return len(self.P0) + len(self.C) <= SCALAR_MAX_PIECES
+    def _scalar_pieces(self) -> tuple[np.ndarray, np.ndarray]:
+        """The pieces as the two float tables of `bar_offset_kernel` (built once per path):
+        lines (nl, 4) ``p0x, p0y, ex, ey``; arcs (na, 6) ``cx, cy, r^2, th0, sign(dth), |dth|``."""
+        e = self.P1 - self.P0
+        lines = np.column_stack([self.P0[:, 0], self.P0[:, 1], e[:, 0], e[:, 1]]).reshape(-1, 4)
+        arcs = np.column_stack([self.C[:, 0], self.C[:, 1], self.rad**2, self.th0, np.sign(self.dth),
+                                np.abs(self.dth)]).reshape(-1, 6)
+        return np.ascontiguousarray(lines, float), np.ascontiguousarray(arcs, float)
 
     def bar_offset_scalar(self, ox: float, oy: float, dx: float, dy: float) -> float:
-        """`bar_offsets` for a single query line, in plain Python floats (no NumPy overhead).
-
-        The same formulas in the same order as the vectorised code (straight pieces first, then
-        each arc's near root, then each arc's far root; the first of equal distances wins), so
-        the results agree with it to rounding (``tests/test_path_sensor_controller.py``).
-        Returns NaN when the line through the origin misses the path.
-        """
-        best, best_s = math.inf, math.nan
+        """`bar_offsets` for a single query line, compiled (`bar_offset_kernel`): for the closed
+        loops that intersect one bar with the path at every control tick."""
         lines, arcs = self._scalar_pieces
-        for p0x, p0y, ex, ey in lines:
-            den = dx * ey - dy * ex
-            if not abs(den) > _EPS:
-                continue
-            wx, wy = p0x - ox, p0y - oy
-            s = (wx * ey - wy * ex) / den
-            a = abs(s)
-            if a < best:  # only a nearer crossing can win: test its extent only then
-                t = (wx * dy - wy * dx) / den
-                if t >= -1e-9 and t <= 1 + 1e-9:
-                    best, best_s = a, s
-        if arcs:
-            far = []
-            for cx, cy, r2, th0, sg, sweep in arcs:  # the near roots, then (below) the far roots
-                qx, qy = ox - cx, oy - cy
-                b = dx * qx + dy * qy
-                disc = b * b - ((qx * qx + qy * qy) - r2)
-                if not disc >= 0:
-                    continue
-                root = math.sqrt(disc) if disc > 0.0 else 0.0
-                far.append((qx, qy, -b + root, th0, sg, sweep))
-                s = -b - root
-                a = abs(s)
-                if a < best:
-                    u = ((math.atan2(qy + s * dy, qx + s * dx) - th0) * sg) % _TWO_PI
-                    if u <= sweep + 1e-9 or u >= _TWO_PI - 1e-9:
-                        best, best_s = a, s
-            for qx, qy, s, th0, sg, sweep in far:
-                a = abs(s)
-                if a < best:
-                    u = ((math.atan2(qy + s * dy, qx + s * dx) - th0) * sg) % _TWO_PI
-                    if u <= sweep + 1e-9 or u >= _TWO_PI - 1e-9:
-                        best, best_s = a, s
-        return best_s
+        return bar_offset_kernel(lines, arcs, ox, oy, dx, dy)
 
     def distance(self, points) -> np.ndarray:
         """Unsigned distance of points (..., 2) to the path."""

@@ -13,10 +13,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from diffdrive.arrays import float_arrays
 from diffdrive.params import Params
-from diffdrive.path import Path
+from diffdrive.path import Path, bar_offset_kernel
 
 
 @dataclass(frozen=True)
@@ -45,7 +46,7 @@ def read(p: Params, path: Path, x, y, psi, last_sign=1.0) -> Reading:
     One pose (all arguments scalars) takes the scalar path `read_scalar` (same formulas, no array
     overhead; the fields are then NumPy float scalars); arrays take the vectorised path.
     """
-    if _is_scalar(x) and _is_scalar(y) and _is_scalar(psi) and _is_scalar(last_sign) and path.scalar_ok:
+    if _is_scalar(x) and _is_scalar(y) and _is_scalar(psi) and _is_scalar(last_sign):
         Delta, raw, sx, sy = read_scalar(p, path, float(x), float(y), float(psi), float(last_sign))
         return Reading(np.float64(Delta), np.float64(raw), np.float64(sx), np.float64(sy))
     return read_vectorised(p, path, x, y, psi, last_sign)
@@ -68,17 +69,25 @@ def read_scalar(p: Params, path: Path, x: float, y: float, psi: float,
     """One reading in plain floats: (Delta, Delta_raw, sensor_x, sensor_y), as `read` gives them.
 
     For the closed loops that read the sensor once per control tick (MuJoCo runs, the reference
-    integrator): about 10x cheaper than the vectorised path for a single pose.
+    integrator): one compiled call (`read_kernel`), some 10x cheaper than the vectorised path.
     """
+    lines, arcs = path._scalar_pieces
+    return read_kernel(lines, arcs, x, y, psi, p.sensor_distance, p.sensor_halfwidth, float(last_sign))
+
+
+@njit(cache=True)
+def read_kernel(lines, arcs, x, y, psi, distance, halfwidth, last_sign):
+    """`read_vectorised` for one pose, compiled: the bar's midpoint C5 at `distance` ahead of A,
+    the nearest crossing along the bar (y1), saturated at +-halfwidth (the side of `last_sign`
+    if the bar's line misses the path)."""
     c, s = math.cos(psi), math.sin(psi)
-    sx, sy = x + p.sensor_distance * c, y + p.sensor_distance * s
-    raw = path.bar_offset_scalar(sx, sy, -s, c)
-    w = p.sensor_halfwidth
+    sx, sy = x + distance * c, y + distance * s  # `sensor_point`
+    raw = bar_offset_kernel(lines, arcs, sx, sy, -s, c)
     if math.isnan(raw):
         side = 1.0 if last_sign == 0 else last_sign
-        Delta = w * (1.0 if side > 0 else -1.0 if side < 0 else side)
+        Delta = halfwidth * (1.0 if side > 0 else -1.0 if side < 0 else side)
     else:
-        Delta = min(max(raw, -w), w)
+        Delta = min(max(raw, -halfwidth), halfwidth)
     return Delta, raw, sx, sy
 
 

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from diffdrive import controller, sensor
 from diffdrive.errors import UserError
@@ -42,6 +43,12 @@ EXTRA_COLUMNS = (
     "roll_rad", "pitch_rad", "lifted1", "lifted2", "slip1", "slip2", "z_A_m", "ay_C1_m_s2",
     "Mroll1_Nm", "Mroll2_Nm", "ncontact1", "ncontact2", "line_lost",
 )
+
+# control ticks between two state checks (MuJoCo's warnings, which also flag NaN and huge values
+# in the state, the speed limit and the height of A): 10 ms at 1 kHz. A failing run stops within
+# that much model time of the failure, and its error names the window; MuJoCo's warning counters
+# accumulate, so nothing that happened in between is missed
+CHECK_EVERY_TICKS = 10
 
 _WARNING_NAMES = {int(getattr(mujoco.mjtWarning, n)): n for n in dir(mujoco.mjtWarning)
                   if n.startswith("mjWARN_")}
@@ -126,14 +133,23 @@ class Simulation:
         self._n_adr = tuple(self.ix.contact[k].start + 3 for k in (0, 1))
         self._frictionloss = self.s.rolling == "frictionloss"
         self._dof_friction_rows_only = self.m.ntendon == 0 or not np.any(self.m.tendon_frictionloss > 0)
+        # the friction-loss constraint rows come first after the equality rows, one per dof with
+        # frictionloss > 0 in dof order; with no equality constraints and no other dof or tendon
+        # friction, rows 0 and 1 are the wheels' (whichever carry friction now): `_rolling_pair`
+        others = np.delete(self.m.dof_frictionloss, self.ix.wheel_dof)
+        self._wheel_rows_first = (self._dof_friction_rows_only and self.m.neq == 0 and not np.any(others > 0)
+                                  and self._wheel_dofs[0] < self._wheel_dofs[1])
+        self._fl_on = (False, False)  # which wheel hinge has friction loss > 0 in this tick
+        S = mujoco.mjtState
+        self._state_sig = int(S.mjSTATE_TIME | S.mjSTATE_QPOS | S.mjSTATE_QVEL | S.mjSTATE_ACT | S.mjSTATE_CTRL)
+        self._state_end = 1 + self.m.nq + self.m.nv + self.m.na + self.m.nu  # a log row's state part
+        assert mujoco.mj_stateSize(self.m, self._state_sig) == self._state_end
+        self._ticks_to_check = CHECK_EVERY_TICKS
+        self._checked_t = 0.0  # time of the last passed `check`
         self._floor = self.s.rolling_reaction == "floor"
         self._delta = float(p.delta)
         self._max_speed = float(self.s.max_speed)
-        nq, nv, na, nu = self.m.nq, self.m.nv, self.m.na, self.m.nu
-        i = 1 + nq
-        self._row_slices = (slice(1, i), slice(i, i + nv), slice(i + nv, i + nv + na),
-                            slice(i + nv + na, i + nv + na + nu),
-                            slice(i + nv + na + nu, i + nv + na + nu + self.m.nsensordata))
+        self._sd_slice = slice(self._state_end, self._state_end + self.m.nsensordata)  # of a log row
         if settle:
             self.settle()
 
@@ -162,45 +178,51 @@ class Simulation:
             # extra mj_forward does not change the trajectory)
             dof0, dof1 = self._wheel_dofs
             N1, N2 = self._last_N
-            self._fl[dof0] = self._delta * max(N1, 0.0)
-            self._fl[dof1] = self._delta * max(N2, 0.0)
+            fl0, fl1 = self._delta * max(N1, 0.0), self._delta * max(N2, 0.0)
+            self._fl[dof0] = fl0
+            self._fl[dof1] = fl1
+            self._fl_on = (fl0 > 0.0, fl1 > 0.0)
             if self._floor:
                 # the hinge's friction-loss torque tau_k acts on the wheel and, as reaction, -tau_k
                 # on the chassis; the floor couple of rolling resistance has its reaction in the
                 # floor, so give the chassis +tau_k back (tau_k of the last step)
                 # (through the actuator "rolling_reaction": a torque about the chassis' own y1)
                 ctrl[2] = self._last_tau[0] + self._last_tau[1]
-        t_start = d.time - self.t0
         if log is None:
             mujoco.mj_step(m, d, self.nstep)
         else:  # mj_step split in its two halves: the state's forces are computed between them
             mujoco.mj_step1(m, d)
-            self._log_state(log, t_start if t_log is None else t_log)
+            self._log_state(log, d.time - self.t0 if t_log is None else t_log)
             mujoco.mj_step2(m, d)
             self._log_forces(log)
             if self.nstep > 1:
                 mujoco.mj_step(m, d, self.nstep - 1)
         self.steps += self.nstep
-        self.check(t_start)
+        self._ticks_to_check -= 1
+        if self._ticks_to_check <= 0:
+            self.check()
         if self._frictionloss:
             sd, (a1, a2) = self._sd, self._n_adr
             self._last_N = (float(sd[a1]), float(sd[a2]))
             self._last_tau = self._rolling_pair()
 
-    def check(self, t_start: float | None = None) -> None:
-        """Raise UserError on any MuJoCo warning, NaN or exploding state (MuJoCo resets the data
-        on a bad acceleration, so the time named is that of the control tick's start)."""
+    def check(self) -> None:
+        """Raise UserError on any MuJoCo warning, NaN or exploding state since the last check
+        (`tick` runs this every CHECK_EVERY_TICKS ticks; MuJoCo resets the data on a bad state
+        and counts a warning, so the error names the window between the two checks)."""
         qvel = self._qvel.tolist()  # a few floats: Python's max is cheaper than NumPy's here
         vmax = max(map(abs, qvel), default=0.0)
         if (any(self._warnings.tolist()) or not vmax <= self._max_speed or not math.isfinite(sum(qvel))
                 or not -1.0 < self._qpos[2] < 100.0):
-            self._fail(t_start, np.abs(self.d.qvel).max())
+            self._fail(np.abs(self.d.qvel).max())
+        self._ticks_to_check = CHECK_EVERY_TICKS
+        self._checked_t = self.t
 
-    def _fail(self, t_start, vmax) -> None:
+    def _fail(self, vmax) -> None:
         d = self.d
-        t_start = self.t if t_start is None else t_start
-        where = (f"MuJoCo run failed at t = {t_start:.6f} s (in the control tick starting then, "
-                 f"by step {self.steps} of the run{', while settling' if self.settling else ''})")
+        where = (f"MuJoCo run failed between t = {self._checked_t:.6f} s and t = {self.t:.6f} s (the state "
+                 f"checks at these times passed and failed; by step {self.steps} of the run"
+                 f"{', while settling' if self.settling else ''})")
         if self._warnings.any():
             which = [f"{_WARNING_NAMES.get(i, i)} x{int(c)}" for i, c in enumerate(self._warnings) if c]
             raise UserError(f"{where}: MuJoCo warning {', '.join(which)}; the result would not be valid")
@@ -241,11 +263,21 @@ class Simulation:
         self._last_tau = (0.0, 0.0)
         self.t0 = d.time
         self.steps = 0
+        self._checked_t = 0.0
 
     # ---- one record -----------------------------------------------------------------------
     def _rolling_pair(self) -> tuple[float, float]:
         """`rolling_torques` for mode "frictionloss" as two floats (the per-tick version)."""
         d = self.d
+        if self._wheel_rows_first:  # rows 0, 1: the wheels' friction-loss rows, those that exist
+            on0, on1 = self._fl_on
+            if on0 and on1:
+                f0, f1 = d.efc_force[:2].tolist()
+                return f0, f1
+            if on0 or on1:
+                f0 = float(d.efc_force[0])
+                return (f0, 0.0) if on0 else (0.0, f0)
+            return 0.0, 0.0
         dof0, dof1 = self._wheel_dofs
         out0 = out1 = 0.0
         if self._dof_friction_rows_only:
@@ -271,17 +303,13 @@ class Simulation:
         return out0, out1
 
     def _log_state(self, row: np.ndarray, t: float) -> None:
-        sq, sv, sa, su, _ = self._row_slices
-        d = self.d
+        # time, qpos, qvel, act, ctrl: exactly a log row's first part, in one C call
+        mujoco.mj_getState(self.m, self.d, row[:self._state_end], self._state_sig)
         row[0] = t
-        row[sq] = self._qpos
-        row[sv] = self._qvel
-        row[sa] = d.act
-        row[su] = self._ctrl
 
     def _log_forces(self, row: np.ndarray) -> None:
-        row[self._row_slices[4]] = self._sd
-        row[-2:] = self._rolling_pair() if self._frictionloss else self.rolling_torques()
+        row[self._sd_slice] = self._sd
+        row[-2], row[-1] = self._rolling_pair() if self._frictionloss else self.rolling_torques()
 
     def rolling_torques(self) -> np.ndarray:
         """The rolling-resistance torque on each wheel now (N m): the hinges' friction-loss
@@ -356,6 +384,8 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
         sim.m.actuator_gear[:2, 0] = 0.0
     if initial_velocity != (0.0, 0.0):
         sim.place(sim.start, *initial_velocity)
+    if voltages is None:
+        _reading_row(p, path, sim.d.qpos, 1.0)  # loads the compiled sensor (once per process) before the clock
     wall_settled = _time.perf_counter()
     n_ticks = int(math.ceil(duration_s / sim.dt_tick - 1e-9))
     buf = np.empty((n_ticks // every + 2, sim._nraw)) if record else None
@@ -377,10 +407,10 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
             if record:
                 sim.record(buf[nrow], t)
                 nrow += 1
-                readings.append(_reading_row(p, path, d, last_sign) if voltages is None else None)
+                readings.append(_reading_row(p, path, qpos, last_sign) if voltages is None else None)
             break
         if voltages is None:
-            rd = _reading_row(p, path, d, last_sign)
+            rd = _reading_row(p, path, qpos, last_sign)
             Delta = rd[0]
             if Delta != 0:
                 last_sign = math.copysign(1.0, Delta)
@@ -390,7 +420,7 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
             U1, U2 = voltages(p, t)
             if limited:
                 U1, U2 = min(max(float(U1), -U_max), U_max), min(max(float(U2), -U_max), U_max)
-        U1, U2 = float(U1), float(U2)
+            U1, U2 = float(U1), float(U2)
         log_row = record and k % every == 0
         if log_row:
             readings.append(rd)
@@ -405,6 +435,7 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
             nrow += 1
         else:
             sim.tick(U1, U2)
+    sim.check()  # the ticks since the last periodic check
     if not reached:
         raise UserError(f"MuJoCo run {name!r}: duration {duration_s:g} s ran out before x of A reached "
                         f"x_stop = {x_stop:g} m (x = {d.qpos[0]:.4f} m)")
@@ -427,13 +458,19 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     return RunResult(name, "mujoco", p, columns, events, extra)
 
 
-def _reading_row(p: Params, path: Path, d: mujoco.MjData, last_sign: float) -> tuple:
-    x0, y0, _, w, x, y, z = d.qpos[:7].tolist()
+def _reading_row(p: Params, path: Path, qpos: np.ndarray, last_sign: float) -> tuple:
+    """The sensor reading at the pose in `qpos` (MuJoCo's, free joint first): (Delta, sensor x,
+    sensor y, line lost); one compiled call per control tick."""
+    lines, arcs = path._scalar_pieces
+    return _reading_kernel(qpos, lines, arcs, p.sensor_distance, p.sensor_halfwidth, last_sign)
+
+
+@njit(cache=True)
+def _reading_kernel(qpos, lines, arcs, distance, halfwidth, last_sign):
+    """`sensor.read_kernel` at A's pose in MuJoCo's qpos (x, y, z, quaternion w x y z)."""
+    w, x, y, z = qpos[3], qpos[4], qpos[5], qpos[6]
     psi = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))  # the yaw of _quat_to_rpy
-    if not path.scalar_ok:
-        r = sensor.read(p, path, x0, y0, psi, last_sign)
-        return float(r.Delta), float(r.sensor_x), float(r.sensor_y), bool(r.lost)
-    Delta, raw, sx, sy = sensor.read_scalar(p, path, x0, y0, psi, last_sign)
+    Delta, raw, sx, sy = sensor.read_kernel(lines, arcs, qpos[0], qpos[1], psi, distance, halfwidth, last_sign)
     return Delta, sx, sy, not abs(raw) <= abs(Delta) + 1e-12  # sensor.lost_scalar
 
 

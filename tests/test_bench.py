@@ -84,3 +84,41 @@ def test_table_lists_every_entry():
     assert "mujoco_runner_vs_bare" in table and "yes" in table and "NO" in table
     assert [e["met"] for e in entries] == [True, False]
     assert len(bench.batch_params(8)) == 8 and bench.batch_params(8)[0] == Params()
+
+
+def test_param_batch_keeps_shared_fields_scalar(paper):
+    """Fields all sets share stay floats, varied ones are (B,) arrays, and the equations give the
+    same numbers either way (the per-item Params are the reference)."""
+    items = [paper.replace(delta=paper.delta * (1 + 0.1 * k)) for k in range(4)]
+    p = ParamBatch(items)
+    assert isinstance(p.m1, float) and isinstance(p.M, float) and p.delta.shape == (4,)
+    V, Om, i1, i2 = np.full(4, 0.8), np.full(4, 0.3), np.full(4, 0.2), np.full(4, 0.1)
+    batch = dynamics.solve(p, V, Om, i1, i2, np.ones(4), np.ones(4))
+    for k, it in enumerate(items):
+        one = dynamics.solve(it, 0.8, 0.3, 0.2, 0.1, 1.0, 1.0)
+        for f in ("Vdot", "Omegadot", "Mfr1", "Mfr2", "N1", "N2"):
+            assert getattr(batch, f)[k] == pytest.approx(float(getattr(one, f)), rel=ROUNDING_TOL, abs=ROUNDING_TOL)
+
+
+def test_rolling_pair_fast_rows_equal_the_general_lookup(paper):
+    """`Simulation._rolling_pair` reads the wheels' friction-loss rows at fixed places; the same
+    torques come from searching the constraint rows by type and dof, with both wheels carrying
+    friction, one of them (a lifted wheel: N = 0) or none."""
+    from mujoco_model.run import Simulation
+
+    sim = Simulation(paper, s_curve())
+    assert sim._wheel_rows_first
+    seen = set()
+    for k in range(60):
+        sim.tick(paper.U0, 0.9 * paper.U0)  # friction loss delta N_k from the N_k left by the last tick
+        fast = sim._rolling_pair()
+        sim._wheel_rows_first = False
+        general = sim._rolling_pair()
+        sim._wheel_rows_first = True
+        assert fast == general, k
+        seen.add(sim._fl_on)
+        if 20 <= k < 40:  # wheel 1 without friction loss in the next tick, as if lifted
+            sim._last_N = (0.0, sim._last_N[1])
+        elif k >= 40:
+            sim._last_N = (0.0, 0.0)
+    assert seen == {(True, True), (False, True), (False, False)}

@@ -171,7 +171,7 @@ def test_nan_voltage_fails_loudly(p):
 
 
 def test_exploding_state_fails_loudly(p):
-    with pytest.raises(UserError, match="MuJoCo run failed at t ="):
+    with pytest.raises(UserError, match="MuJoCo run failed between t = .* s and t = .* s"):
         run(p, straight_line(), voltages=lambda p, t: (1e9, -1e9), duration_s=0.5)
 
 
