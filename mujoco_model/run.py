@@ -216,11 +216,12 @@ class Simulation:
                 or not -1.0 < self._qpos[2] < 100.0):
             self._fail(np.abs(self.d.qvel).max())
         self._ticks_to_check = CHECK_EVERY_TICKS
-        self._checked_t = self.t
+        self._checked_t = self.steps * self.s.timestep
 
     def _fail(self, vmax) -> None:
         d = self.d
-        where = (f"MuJoCo run failed between t = {self._checked_t:.6f} s and t = {self.t:.6f} s (the state "
+        t = self.steps * self.s.timestep  # not d.time: MuJoCo resets the data (and its time) on a bad state
+        where = (f"MuJoCo run failed between t = {self._checked_t:.6f} s and t = {t:.6f} s (the state "
                  f"checks at these times passed and failed; by step {self.steps} of the run"
                  f"{', while settling' if self.settling else ''})")
         if self._warnings.any():
