@@ -1,14 +1,17 @@
 """Fig. 5: mean abs(Delta) against the rolling-friction coefficient delta, both models.
 
-For every delta, U0 is recalibrated by root finding (secant) so that the s-curve run takes as long
-as the paper-delta run of the analytic model (`T_target`), as the paper did ("the time to run the
-path was the same for every delta, by varying U0"). The starting guess keeps the straight-line
-top speed: U0 - R delta Ns / (n c) constant (the current that holds rolling friction, eq. 4).
+For every delta, U0 is recalibrated by root finding so that the s-curve run takes as long as the
+paper-delta run of the analytic model (`T_target`), as the paper did ("the time to run the path
+was the same for every delta, by varying U0"). The starting guess keeps the straight-line top
+speed: U0 - R delta Ns / (n c) constant (the current that holds rolling friction, eq. 4). The
+first correction is a Newton step with the slope of that same model (T proportional to 1 / top
+speed: dT/dU0 = -T / (U0 - R delta Ns / (n c))), the next ones secant steps through the last two
+runs; the run that meets the time is the one returned (no run is repeated).
 """
 
 from __future__ import annotations
 
-from scipy.optimize import root_scalar
+import math
 
 from compare import metrics, runners
 from diffdrive.errors import UserError
@@ -18,6 +21,9 @@ from diffdrive.scenarios import get
 # the recalibrated run's traversal time must match the target to this, s: 1 ms is 1/8000 of the
 # run and far below the mean-abs(Delta) sensitivity that Fig. 5 resolves
 TIME_MATCH_TOL = 1e-3
+# the root finding stops at this time error, s: a quarter of the tolerance, so that the match is
+# well inside it (about 0.1 mV of U0)
+TIME_SOLVE_TOL = 0.25 * TIME_MATCH_TOL
 MAX_ITER = 12
 
 
@@ -35,21 +41,30 @@ def point(pt: dict) -> dict:
     base = Params()
     p = base.replace(delta=pt["delta"])
     scenario = get("s-curve")
-    cache = {}
 
-    def time_error(U0):
+    def run(U0):
         res = runners.run(pt["model"], p.replace(U0=U0), scenario)
-        cache[U0] = res
-        return metrics.traversal_time(res, scenario.x_stop) - pt["T_target"]
+        err = metrics.traversal_time(res, scenario.x_stop) - pt["T_target"]
+        if not math.isfinite(err):
+            raise UserError(f"delta = {pt['delta']} m, {pt['model']}: no traversal time at U0 = {U0:.4f} V")
+        return res, err
 
-    x0 = pt.get("U0_guess") or u0_guess(base, pt["delta"])
-    sol = root_scalar(time_error, x0=x0, x1=x0 * 1.005, method="secant", xtol=1e-4, maxiter=MAX_ITER)
-    U0 = sol.root
-    res = cache.get(U0) or runners.run(pt["model"], p.replace(U0=U0), scenario)
-    T = metrics.traversal_time(res, scenario.x_stop)
-    if abs(T - pt["T_target"]) > TIME_MATCH_TOL:
+    U0 = pt.get("U0_guess") or u0_guess(base, pt["delta"])
+    res, err = run(U0)
+    held = base.R * pt["delta"] * base.Ns / (base.n * base.c)  # the voltage that holds rolling friction
+    slope = -(err + pt["T_target"]) / (U0 - held)  # dT/dU0 of the top-speed model, s/V
+    iterations = 0
+    while abs(err) > TIME_SOLVE_TOL and iterations < MAX_ITER:
+        iterations += 1
+        U0_next = U0 - err / slope
+        res_next, err_next = run(U0_next)
+        if U0_next != U0 and err_next != err:
+            slope = (err_next - err) / (U0_next - U0)  # secant through the last two runs
+        U0, res, err = U0_next, res_next, err_next
+    T = err + pt["T_target"]
+    if abs(err) > TIME_MATCH_TOL:
         raise UserError(f"delta = {pt['delta']} m, {pt['model']}: U0 recalibration did not reach the target time "
-                        f"({T:.4f} s vs {pt['T_target']:.4f} s after {sol.iterations} iterations)")
+                        f"({T:.4f} s vs {pt['T_target']:.4f} s after {iterations} iterations)")
     return {"model": pt["model"], "delta_m": pt["delta"], "U0_V": float(U0), "T_s": T,
             "mean_abs_Delta_m": metrics.mean_abs_delta(res), "max_abs_Delta_m": float(abs(res["Delta_m"]).max()),
-            "iterations": int(sol.iterations), "line_lost": bool(res.events_of("line_lost"))}
+            "iterations": iterations, "line_lost": bool(res.events_of("line_lost"))}
