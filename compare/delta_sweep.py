@@ -4,9 +4,9 @@ For every delta, U0 is recalibrated by root finding so that the s-curve run take
 paper-delta run of the analytic model (`T_target`), as the paper did ("the time to run the path
 was the same for every delta, by varying U0"). The starting guess keeps the straight-line top
 speed: U0 - R delta Ns / (n c) constant (the current that holds rolling friction, eq. 4). The
-first correction is a Newton step with the slope of that same model (T proportional to 1 / top
-speed: dT/dU0 = -T / (U0 - R delta Ns / (n c))), the next ones secant steps through the last two
-runs; the run that meets the time is the one returned (no run is repeated).
+first correction is a Newton step with the slope of the same straight-line model (`time_slope`),
+the next ones secant steps through the last two runs; the run that meets the time is the one
+returned (no run is repeated).
 """
 
 from __future__ import annotations
@@ -36,6 +36,21 @@ def u0_guess(p: Params, delta: float) -> float:
     return p.U0 + p.R * (delta - p.delta) * p.Ns / (p.n * p.c)
 
 
+def time_slope(p: Params, U0: float, delta: float, T: float) -> float:
+    """dT/dU0, s/V, of a straight run from rest that covers its length in time T.
+
+    Straight-line motion under eq. (3) with the inductance neglected is first order: the speed
+    tends to V_top = r (U0 - R delta Ns / (n c)) / (n c) with the time constant tau =
+    m R r^2 / (2 (n c)^2), so the distance x(T) = V_top (T - tau (1 - e^-T/tau)). Holding x(T)
+    gives dT/dU0 = -(T - tau (1 - e^-T/tau)) / ((1 - e^-T/tau) (U0 - R delta Ns / (n c))). Only
+    the root finding's first step uses it (on the paper's s-curve it is within a few per cent of
+    the slope the runs show); the result is the run that meets the time."""
+    tau = p.m * p.R * p.r**2 / (2.0 * (p.n * p.c) ** 2)
+    held = p.R * delta * p.Ns / (p.n * p.c)  # the voltage that holds rolling friction
+    reached = 1.0 - math.exp(-T / tau)  # the fraction of V_top reached at T
+    return -(T - tau * reached) / (reached * (U0 - held))
+
+
 def point(pt: dict) -> dict:
     """pt: {model, delta, T_target}: recalibrate U0, return the run's metrics."""
     base = Params()
@@ -51,8 +66,7 @@ def point(pt: dict) -> dict:
 
     U0 = pt.get("U0_guess") or u0_guess(base, pt["delta"])
     res, err = run(U0)
-    held = base.R * pt["delta"] * base.Ns / (base.n * base.c)  # the voltage that holds rolling friction
-    slope = -(err + pt["T_target"]) / (U0 - held)  # dT/dU0 of the top-speed model, s/V
+    slope = time_slope(p, U0, pt["delta"], err + pt["T_target"])
     iterations = 0
     while abs(err) > TIME_SOLVE_TOL and iterations < MAX_ITER:
         iterations += 1

@@ -2,7 +2,9 @@
 
 `run_points(fn, points, jobs)` calls the module-level function `fn(point)` for every point (a
 picklable dict) and returns one `Outcome` per point, in input order. A point that raises is
-reported on stderr and recorded with its error; the other points still finish.
+reported on stderr and recorded with its error; the other points still finish. With `cost` (an
+estimate of each point's run time, any unit), the workers take the points longest first, so that
+no long point starts last while the other workers idle (the results do not change).
 
 Executors (``executor=``):
 
@@ -60,7 +62,7 @@ def _default_describe(pt: dict) -> str:
 
 def run_points(fn: Callable[[dict], Any], points: list[dict], jobs: int = 1, label: str = "sweep",
                describe: Callable[[dict], str] = _default_describe, executor: str = "local",
-               scheduler: str | None = None) -> list[Outcome]:
+               scheduler: str | None = None, cost: Callable[[dict], float] | None = None) -> list[Outcome]:
     """Run `fn` on every point; one `Outcome` per point, in input order (see the module doc)."""
     if executor not in EXECUTORS:
         raise UserError(f"--executor {executor}: must be one of {', '.join(EXECUTORS)}")
@@ -76,8 +78,10 @@ def run_points(fn: Callable[[dict], Any], points: list[dict], jobs: int = 1, lab
         state = "ok" if o.ok else f"FAILED: {o.error}"
         print(f"  [{label} {k}/{n}] {describe(o.point)}: {state} ({o.wall_s:.1f} s)", file=sys.stderr, flush=True)
 
+    # the order the workers take the points in: longest first (a stable sort: ties keep input order)
+    order = list(range(n)) if cost is None else sorted(range(n), key=lambda i: -cost(points[i]))
     if executor == "dask":
-        _run_dask(fn, points, outcomes, report, scheduler)
+        _run_dask(fn, points, order, outcomes, report, scheduler)
         return outcomes
     if jobs == 1 or n <= 1:
         for k, (i, pt) in enumerate(enumerate(points), 1):
@@ -85,7 +89,7 @@ def run_points(fn: Callable[[dict], Any], points: list[dict], jobs: int = 1, lab
             report(i, k)
         return outcomes
     with ProcessPoolExecutor(max_workers=min(jobs, n)) as pool:
-        futures = {pool.submit(_timed, fn, pt): i for i, pt in enumerate(points)}
+        futures = {pool.submit(_timed, fn, points[i]): i for i in order}
         for k, fut in enumerate(as_completed(futures), 1):
             i = futures[fut]
             try:
@@ -120,14 +124,16 @@ def dask_client(scheduler: str | None, timeout_s: float = DASK_CONNECT_TIMEOUT_S
     return client
 
 
-def _run_dask(fn, points, outcomes, report, scheduler) -> None:
+def _run_dask(fn, points, order, outcomes, report, scheduler) -> None:
     client = dask_client(scheduler)
     try:
         from distributed import as_completed as dask_completed
 
-        # pure=False: equal points are still separate tasks (each its own Outcome)
-        futures = [client.submit(_timed, fn, pt, pure=False) for pt in points]
-        index = {f.key: i for i, f in enumerate(futures)}
+        # pure=False: equal points are still separate tasks (each its own Outcome); the scheduler
+        # runs higher priorities first, so the order becomes a priority
+        n = len(points)
+        futures = [client.submit(_timed, fn, points[i], pure=False, priority=n - rank) for rank, i in enumerate(order)]
+        index = {f.key: i for f, i in zip(futures, order, strict=True)}
         for k, fut in enumerate(dask_completed(futures, loop=client.loop), 1):
             i = index[fut.key]
             try:

@@ -5,11 +5,13 @@ from __future__ import annotations
 import math
 
 from analytic.extended import steady_onsets
+from analytic.reference import simulate
 from compare.ramp import Ramp, ramp_rate, ramp_scenario
 from diffdrive.errors import UserError
 from diffdrive.params import Params
 from diffdrive.results import RunResult
 from diffdrive.scenarios import Scenario, get
+from mujoco_model.run import run as run_mujoco  # imported here: forked sweep workers inherit its compiled kernel
 
 ANALYTIC_MODELS = {"analytic": "as_printed", "analytic-consistent": "consistent"}
 
@@ -17,14 +19,10 @@ ANALYTIC_MODELS = {"analytic": "as_printed", "analytic-consistent": "consistent"
 def run(model: str, p: Params, scenario: Scenario, duration_s: float | None = None) -> RunResult:
     """`model` is "mujoco", "analytic" (eq. 3 as printed) or "analytic-consistent"."""
     if model in ANALYTIC_MODELS:
-        from analytic.reference import simulate
-
         res = simulate(p.replace(gyroscopic=ANALYTIC_MODELS[model]), scenario, duration_s)
         res.model = model
         return res
     if model == "mujoco":
-        from mujoco_model.run import run as run_mujoco
-
         return run_mujoco(p, scenario.path, voltages=scenario.open_loop,
                           duration_s=scenario.duration_s if duration_s is None else duration_s,
                           x_stop=scenario.x_stop, start=scenario.start,

@@ -46,6 +46,25 @@ def _work(point: dict):
     raise ValueError(kind)
 
 
+# wall time per simulated second, relative to a MuJoCo run's, from `diffdrive bench` (reference
+# integrator ~0.12 s per simulated s of the s-curve, the MuJoCo runner ~0.045 s): only to estimate
+# which sweep points take longest, so that the workers start those first
+SIM_COST = {"mujoco": 1.0, "analytic": 2.7, "analytic-consistent": 2.7}
+RUNS_PER_DELTA_POINT = 2  # the U0 recalibration's usual number of runs (compare.delta_sweep)
+
+
+def point_cost(pt: dict) -> float:
+    """Estimated relative wall time of a study point (`run_points`' `cost`: longest first)."""
+    if pt["kind"] == "run":
+        return SIM_COST[pt["model"]] * get(pt["scenario"]).duration_s
+    if pt["kind"] == "delta":
+        return SIM_COST[pt["model"]] * RUNS_PER_DELTA_POINT * pt["T_target"]
+    if pt["kind"] == "ramp":
+        rp, _ = runners.ramp_for(Params().replace(**pt["params"]), pt["radius"])
+        return SIM_COST["mujoco"] * rp.duration_s
+    raise ValueError(pt["kind"])
+
+
 def _describe(pt: dict) -> str:
     if pt["kind"] == "run":
         return f"{pt['scenario']} / {pt['model']}"
@@ -66,7 +85,7 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
     stage1 = [{"kind": "run", "scenario": s, "model": m} for s in RUN_SCENARIOS for m in MODELS
               if not (s == "static" and m == "analytic-consistent")]
     pool = {"executor": executor, "scheduler": scheduler}
-    runs = run_points(_work, stage1, jobs, "runs", _describe, **pool)
+    runs = run_points(_work, stage1, jobs, "runs", _describe, cost=point_cost, **pool)
     by = {(o.point["scenario"], o.point["model"]): o.value for o in runs if o.ok}
     ref = by.get(("s-curve", "analytic"))
     if ref is None:
@@ -75,7 +94,7 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
     stage2 = [{"kind": "delta", "model": m, "delta": f * p.delta, "T_target": T_target}
               for f in delta_sweep.factors(quick) for m in MODELS]
     stage2 += boundaries.points(quick, p.r)
-    sweeps = run_points(_work, stage2, jobs, "sweeps", _describe, **pool)
+    sweeps = run_points(_work, stage2, jobs, "sweeps", _describe, cost=point_cost, **pool)
     failures = [{"point": o.point, "error": o.error} for o in runs + sweeps if not o.ok]
 
     verdicts, gyro, trajectory, eq5_rows, eq5_series = [], [], [], [], {}

@@ -205,6 +205,36 @@ def _spin(n: int) -> float:
     return time.perf_counter() - t0
 
 
+def _study_runs(_=None) -> float:
+    """One MuJoCo and one reference-integrator s-curve run: the sweep's kind of work."""
+    from compare import runners
+    from diffdrive.params import Params
+
+    t0 = time.perf_counter()
+    for model in ("mujoco", "analytic"):
+        runners.run(model, Params(), runners.get("s-curve"))
+    return time.perf_counter() - t0
+
+
+def workload_ceiling(repeats: int = 3) -> dict:
+    """The 2-process speed-up for the study's own kind of work (`_study_runs`): alone, then two
+    copies at once, `repeats` times each, medians. Unlike the pure-Python loop of
+    `parallel_ceiling`, this work uses the caches and execution units the way a sweep does, so two
+    virtual CPUs that are hyperthreads of one core show their real combined throughput here."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        list(pool.map(_study_runs, [0, 0]))  # start both workers, compiled kernels loaded
+        alone = [pool.submit(_study_runs).result() for _ in range(repeats)]
+        both = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            list(pool.map(_study_runs, [0, 0]))
+            both.append(time.perf_counter() - t0)
+    return {"work_alone_s": alone, "two_at_once_wall_s": both,
+            "ceiling_speedup": 2 * statistics.median(alone) / statistics.median(both)}
+
+
 def parallel_ceiling(n: int = 10_000_000) -> dict:
     """What 2 processes can gain on this machine at all: a pure-Python loop alone, then two copies
     at once (virtual CPUs that share a physical core, or a throttled host, show here)."""
@@ -227,32 +257,43 @@ def _label(pt: dict) -> str:
            f"R={pt['radius']}"
 
 
-def bench_jobs(quick_sizes: bool = True) -> dict:
+def bench_jobs(quick_sizes: bool = True, repeats: int = 3) -> dict:
     from compare.executor import run_points
+    from compare.study import point_cost
 
-    ceiling = parallel_ceiling()
     points = sweep_points(quick_sizes)
-    walls, failed, per_point = {}, {}, {}
-    for jobs in (1, 2):
-        with contextlib.redirect_stderr(io.StringIO()):  # the per-point progress lines
-            t0 = time.perf_counter()
-            outs = run_points(sweep_work, points, jobs=jobs, label="bench")
-            walls[jobs] = time.perf_counter() - t0
-        failed[jobs] = sum(not o.ok for o in outs)
-        per_point[jobs] = [{"point": _label(o.point), "wall_s": o.wall_s,
-                            "iterations": o.value.get("iterations") if o.ok and o.point["kind"] == "delta" else None}
-                           for o in outs]
-    point_walls = [o.wall_s for o in outs]
+    work_ceiling = workload_ceiling()
+    pairs, failed, per_point = [], {1: 0, 2: 0}, {}
+    for _ in range(repeats):  # jobs = 1 and 2 back to back, repeat by repeat: the ratio of each pair
+        walls = {}
+        ceiling = parallel_ceiling()
+        for jobs in (1, 2):
+            with contextlib.redirect_stderr(io.StringIO()):  # the per-point progress lines
+                t0 = time.perf_counter()
+                outs = run_points(sweep_work, points, jobs=jobs, label="bench", cost=point_cost)
+                walls[jobs] = time.perf_counter() - t0
+            failed[jobs] += sum(not o.ok for o in outs)
+            per_point[jobs] = [{"point": _label(o.point), "wall_s": o.wall_s,
+                                "iterations": o.value.get("iterations") if o.ok and o.point["kind"] == "delta"
+                                else None} for o in outs]
+        pairs.append({"jobs1_wall_s": walls[1], "jobs2_wall_s": walls[2], "speedup": walls[1] / walls[2],
+                      "machine_parallel_ceiling": ceiling})
+    med = sorted(pairs, key=lambda q: q["speedup"])[len(pairs) // 2]  # the median pair
+    point_walls = [q["wall_s"] for q in per_point[2]]
     return _entry(
-        "study_jobs2_vs_jobs1", walls[1] / walls[2], "speed-up", TARGETS["study_jobs2_vs_jobs1"], "higher",
-        {"jobs1_wall_s": walls[1], "jobs2_wall_s": walls[2], "points": len(points),
-         "failed_points": failed, "longest_point_s": max(point_walls), "sum_of_point_walls_s": sum(point_walls),
-         "cpus": os.cpu_count(), "machine_parallel_ceiling": ceiling,
+        "study_jobs2_vs_jobs1", med["speedup"], "speed-up", TARGETS["study_jobs2_vs_jobs1"], "higher",
+        {"jobs1_wall_s": med["jobs1_wall_s"], "jobs2_wall_s": med["jobs2_wall_s"], "points": len(points),
+         "repeats": pairs, "failed_points": failed, "longest_point_s": max(point_walls),
+         "sum_of_point_walls_s": sum(point_walls), "cpus": os.cpu_count(),
+         "machine_parallel_ceiling": med["machine_parallel_ceiling"], "workload_parallel_ceiling": work_ceiling,
          "point_walls_jobs1": per_point[1], "point_walls_jobs2": per_point[2]},
         f"compare.executor.run_points on the study's sweep stage ({'quick' if quick_sizes else 'full'} sizes: "
-        f"{len(points)} points, the delta sweep of the study's models and the ramps), jobs = 1 then 2, one timing each "
-        "(a sweep is long enough that repeats add little); machine_parallel_ceiling: the same 2-process "
-        "speed-up for a pure-Python loop (no I/O, no shared state), the most any 2-job run can gain here")
+        f"{len(points)} points, the delta sweep of the study's models and the ramps, longest first as the study "
+        f"runs them), jobs = 1 then 2, {repeats} such pairs; the value is the median pair's speed-up (all pairs "
+        "in `repeats`); machine_parallel_ceiling, measured before each pair: the same 2-process speed-up for a "
+        "pure-Python loop (no I/O, no shared state); workload_parallel_ceiling: the 2-process speed-up of one "
+        "MuJoCo and one reference s-curve run, alone and two copies at once (medians of 3): what this machine's "
+        "two CPUs give the sweep's kind of work")
 
 
 # ---- 4. the study as a subprocess ----------------------------------------------------------------
@@ -351,8 +392,9 @@ def format_table(entries: list[dict]) -> str:
                    f"{_fmt(max(f['max_disagreement'].get('N1_N', 0), f['max_disagreement'].get('N2_N', 0)))} N")
         elif e["name"] == "study_jobs2_vs_jobs1":
             src = (f"{f['points']} sweep points: {_fmt(f['jobs1_wall_s'])} s (1 job) vs "
-                   f"{_fmt(f['jobs2_wall_s'])} s (2 jobs); this machine's 2-process ceiling "
-                   f"{_fmt(f.get('machine_parallel_ceiling', {}).get('ceiling_speedup'))}x")
+                   f"{_fmt(f['jobs2_wall_s'])} s (2 jobs); 2-process ceiling here: "
+                   f"{_fmt(f.get('workload_parallel_ceiling', {}).get('ceiling_speedup'))}x for model runs, "
+                   f"{_fmt(f.get('machine_parallel_ceiling', {}).get('ceiling_speedup'))}x for a pure-Python loop")
         else:
             src = (f"exit {f['exit_code']}, peak RSS {_fmt(e['peak_rss_mb'])} MB (target <= "
                    f"{TARGETS['study_peak_rss_mb']:.0f} MB: {'met' if e['memory_met'] else 'NOT met'})")

@@ -14,7 +14,7 @@ from functools import cached_property
 from pathlib import Path as FsPath
 
 import numpy as np
-from numba import njit
+from numba import float64, njit
 
 from diffdrive.arrays import float_arrays
 from diffdrive.errors import UserError
@@ -27,7 +27,13 @@ def _cross(ax, ay, bx, by):
     return ax * by - ay * bx
 
 
-@njit(cache=True)
+# the tables of `Path._scalar_pieces` (C-contiguous float64) and the query line's four floats
+TABLES = (float64[:, ::1], float64[:, ::1])
+
+
+# an explicit signature compiles (or loads from numba's cache) at import, so that forked worker
+# processes inherit the machine code instead of each loading it again
+@njit(float64(*TABLES, float64, float64, float64, float64), cache=True)
 def bar_offset_kernel(lines, arcs, ox, oy, dx, dy):
     """The signed distance along (dx, dy) from (ox, oy) to the nearest crossing of the path given
     by the tables of `Path._scalar_pieces`, NaN if the line misses it: one query, compiled.

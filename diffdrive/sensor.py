@@ -13,11 +13,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import float64, njit, types
 
 from diffdrive.arrays import float_arrays
 from diffdrive.params import Params
-from diffdrive.path import Path, bar_offset_kernel
+from diffdrive.path import TABLES, Path, bar_offset_kernel
 
 
 @dataclass(frozen=True)
@@ -75,7 +75,7 @@ def read_scalar(p: Params, path: Path, x: float, y: float, psi: float,
     return read_kernel(lines, arcs, x, y, psi, p.sensor_distance, p.sensor_halfwidth, float(last_sign))
 
 
-@njit(cache=True)
+@njit(types.UniTuple(float64, 4)(*TABLES, float64, float64, float64, float64, float64, float64), cache=True)
 def read_kernel(lines, arcs, x, y, psi, distance, halfwidth, last_sign):
     """`read_vectorised` for one pose, compiled: the bar's midpoint C5 at `distance` ahead of A,
     the nearest crossing along the bar (y1), saturated at +-halfwidth (the side of `last_sign`

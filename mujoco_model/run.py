@@ -23,12 +23,12 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from numba import njit
+from numba import boolean, float64, njit, types
 
 from diffdrive import controller, sensor
 from diffdrive.errors import UserError
 from diffdrive.params import Params
-from diffdrive.path import Path
+from diffdrive.path import TABLES, Path
 from diffdrive.results import SHARED_COLUMNS, Event, RunResult
 from diffdrive.scenarios import Scenario
 from mujoco_model.build import SENSOR_NAMES, WHEEL_NAMES, build_model
@@ -385,8 +385,6 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
         sim.m.actuator_gear[:2, 0] = 0.0
     if initial_velocity != (0.0, 0.0):
         sim.place(sim.start, *initial_velocity)
-    if voltages is None:
-        _reading_row(p, path, sim.d.qpos, 1.0)  # loads the compiled sensor (once per process) before the clock
     wall_settled = _time.perf_counter()
     n_ticks = int(math.ceil(duration_s / sim.dt_tick - 1e-9))
     buf = np.empty((n_ticks // every + 2, sim._nraw)) if record else None
@@ -466,7 +464,7 @@ def _reading_row(p: Params, path: Path, qpos: np.ndarray, last_sign: float) -> t
     return _reading_kernel(qpos, lines, arcs, p.sensor_distance, p.sensor_halfwidth, last_sign)
 
 
-@njit(cache=True)
+@njit(types.Tuple((float64, float64, float64, boolean))(float64[::1], *TABLES, float64, float64, float64), cache=True)
 def _reading_kernel(qpos, lines, arcs, distance, halfwidth, last_sign):
     """`sensor.read_kernel` at A's pose in MuJoCo's qpos (x, y, z, quaternion w x y z)."""
     w, x, y, z = qpos[3], qpos[4], qpos[5], qpos[6]

@@ -24,6 +24,25 @@ def _straight(point):
     return {"t_end": float(res.t[-1]), "x_end": float(res["x_m"][-1]), "V": res["V_m_s"]}
 
 
+def _started_at(point):
+    t = time.monotonic()  # one clock for all processes of the machine
+    time.sleep(0.3)
+    return t
+
+
+def test_cost_orders_the_work_longest_first_and_keeps_input_order():
+    """With `cost`, two workers start the two costliest points first; outcomes stay in input
+    order. Without it, they start in input order."""
+    points = [{"x": i, "cost": c} for i, c in enumerate([1.0, 3.0, 2.0, 4.0])]
+    out = run_points(_started_at, points, jobs=2, label="t", cost=lambda pt: pt["cost"])
+    assert [o.point for o in out] == points
+    start = {o.point["cost"]: o.value for o in out}
+    assert max(start[4.0], start[3.0]) < min(start[2.0], start[1.0])
+    plain = run_points(_started_at, points, jobs=2, label="t")
+    start = [o.value for o in plain]
+    assert max(start[0], start[1]) < min(start[2], start[3])
+
+
 @pytest.fixture(scope="module")
 def cluster():
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
@@ -62,3 +81,11 @@ def test_bad_executor_arguments():
         run_points(_maybe_fail, [{"x": 1}], executor="spark")
     with pytest.raises(UserError, match="needs --scheduler"):
         run_points(_maybe_fail, [{"x": 1}], executor="dask")
+
+
+def test_dask_takes_the_costliest_points_first(cluster):
+    points = [{"x": i, "cost": c} for i, c in enumerate([1.0, 3.0, 2.0, 4.0])]
+    out = run_points(_started_at, points, label="t", executor="dask", scheduler=cluster, cost=lambda pt: pt["cost"])
+    assert [o.point for o in out] == points
+    start = {o.point["cost"]: o.value for o in out}
+    assert max(start[4.0], start[3.0]) < min(start[2.0], start[1.0])

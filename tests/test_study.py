@@ -89,3 +89,23 @@ def test_failed_point_is_recorded_and_others_finish(jobs):
     outs = run_points(_maybe_fail, [{"x": i} for i in range(4)], jobs=jobs, label="t")
     assert [o.value for o in outs] == [0, 10, None, 30]
     assert outs[2].error.startswith("RuntimeError: boom")
+
+
+# the straight-line model of `time_slope` against the s-curve's finite-difference slope: it leaves
+# out the turns, so it is an estimate (measured within 1 %); its only use is the first step of the
+# U0 recalibration, where 5 % costs at most one more run
+TIME_SLOPE_REL_TOL = 0.05
+
+
+@pytest.mark.parametrize("delta_factor", [0.0, 10.0])
+def test_time_slope_predicts_the_runs(paper, delta_factor):
+    from compare import metrics, runners
+    from compare.delta_sweep import time_slope, u0_guess
+    from diffdrive.scenarios import get
+
+    sc, delta = get("s-curve"), delta_factor * paper.delta
+    U0 = u0_guess(paper, delta)
+    T = [metrics.traversal_time(runners.run("analytic-consistent", paper.replace(delta=delta, U0=u), sc), sc.x_stop)
+         for u in (U0, U0 + 0.01)]
+    measured = (T[1] - T[0]) / 0.01
+    assert time_slope(paper.replace(delta=delta), U0, delta, T[0]) == pytest.approx(measured, rel=TIME_SLOPE_REL_TOL)
