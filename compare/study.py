@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from compare import boundaries, delta_sweep, metrics, runners
+from compare.costs import point_cost
 from compare.executor import run_points
 from compare.tolerances import EQ5_MAX_TOL, EQ5_RMS_TOL, ONSET_RATIO_TOL
 from diffdrive.errors import UserError
@@ -44,25 +45,6 @@ def _work(point: dict):
     if kind == "ramp":
         return boundaries.evaluate(point)
     raise ValueError(kind)
-
-
-# wall time per simulated second, relative to a MuJoCo run's, from `diffdrive bench` (reference
-# integrator ~0.12 s per simulated s of the s-curve, the MuJoCo runner ~0.045 s): only to estimate
-# which sweep points take longest, so that the workers start those first
-SIM_COST = {"mujoco": 1.0, "analytic": 2.7, "analytic-consistent": 2.7}
-RUNS_PER_DELTA_POINT = 2  # the U0 recalibration's usual number of runs (compare.delta_sweep)
-
-
-def point_cost(pt: dict) -> float:
-    """Estimated relative wall time of a study point (`run_points`' `cost`: longest first)."""
-    if pt["kind"] == "run":
-        return SIM_COST[pt["model"]] * get(pt["scenario"]).duration_s
-    if pt["kind"] == "delta":
-        return SIM_COST[pt["model"]] * RUNS_PER_DELTA_POINT * pt["T_target"]
-    if pt["kind"] == "ramp":
-        rp, _ = runners.ramp_for(Params().replace(**pt["params"]), pt["radius"])
-        return SIM_COST["mujoco"] * rp.duration_s
-    raise ValueError(pt["kind"])
 
 
 def _describe(pt: dict) -> str:

@@ -12,6 +12,7 @@ import json
 import pandas as pd
 
 from compare import boundaries, delta_sweep, runners
+from compare.costs import point_cost
 from compare.executor import run_points
 from diffdrive.errors import UserError
 from diffdrive.params import Params
@@ -52,7 +53,7 @@ def run_sweep(name: str, model: str, out_dir, quick: bool = False, jobs: int = 1
         fn = _boundary_row if model == "mujoco" else _analytic_prediction
     else:
         raise UserError(f"unknown sweep {name!r}; known: {', '.join(SWEEPS)}")
-    outcomes = run_points(fn, points, jobs, name)
+    outcomes = run_points(fn, points, jobs, name, cost=point_cost)
     rows = [o.value for o in outcomes if o.ok]
     failures = [{"point": o.point, "error": o.error} for o in outcomes if not o.ok]
     table = pd.DataFrame(rows)

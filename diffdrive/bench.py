@@ -258,8 +258,8 @@ def _label(pt: dict) -> str:
 
 
 def bench_jobs(quick_sizes: bool = True, repeats: int = 3) -> dict:
+    from compare.costs import point_cost
     from compare.executor import run_points
-    from compare.study import point_cost
 
     points = sweep_points(quick_sizes)
     work_ceiling = workload_ceiling()

@@ -122,3 +122,15 @@ def test_rolling_pair_fast_rows_equal_the_general_lookup(paper):
         elif k >= 40:
             sim._last_N = (0.0, 0.0)
     assert seen == {(True, True), (False, True), (False, False)}
+
+
+def test_equally_near_crossings_on_both_sides_take_the_first_piece():
+    """A U-turn: the bar through the middle of the two straights crosses both 1 m away, one ahead
+    and one behind. Both the vectorised and the compiled code take the first piece in order (the
+    outbound straight: behind for a bar pointing to +y, ahead for one pointing to -y), also in a
+    batch where only some queries tie."""
+    path = Path.from_pieces((0.0, 0.0, 0.0), [("straight", 4.0), ("arc", 1.0, math.pi), ("straight", 4.0)])
+    for d, first in ((1.0, -1.0), (-1.0, 1.0)):
+        assert path.bar_offset_scalar(2.0, 1.0, 0.0, d) == pytest.approx(first, abs=1e-12)
+        vec = path.bar_offsets(np.array([[2.0, 1.0], [2.0, 0.5], [2.0, 1.0]]), np.array([[0.0, d]] * 3))
+        np.testing.assert_allclose(vec, [first, -0.5 * d, first], atol=1e-12)

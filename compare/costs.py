@@ -1,0 +1,28 @@
+"""Estimated wall time of the study's points, to hand them to the workers longest first.
+
+`point_cost` is `compare.executor.run_points`' `cost`: it only orders the work (no result depends
+on it), so rough relative figures are enough: simulated seconds times a per-model cost.
+"""
+
+from __future__ import annotations
+
+from compare import runners
+from diffdrive.params import Params
+from diffdrive.scenarios import get
+
+# wall time per simulated second, relative to a MuJoCo run's, from `diffdrive bench` (reference
+# integrator ~0.12 s per simulated s of the s-curve, the MuJoCo runner ~0.045 s)
+SIM_COST = {"mujoco": 1.0, "analytic": 2.7, "analytic-consistent": 2.7}
+RUNS_PER_DELTA_POINT = 2  # the U0 recalibration's usual number of runs (compare.delta_sweep)
+
+
+def point_cost(pt: dict) -> float:
+    """Estimated relative wall time of a study point: a run, a delta-sweep point or a ramp."""
+    if pt["kind"] == "run":
+        return SIM_COST[pt["model"]] * get(pt["scenario"]).duration_s
+    if pt["kind"] == "delta":
+        return SIM_COST[pt["model"]] * RUNS_PER_DELTA_POINT * pt["T_target"]
+    if pt["kind"] == "ramp":
+        rp, _ = runners.ramp_for(Params().replace(**pt["params"]), pt["radius"])
+        return SIM_COST["mujoco"] * rp.duration_s
+    raise ValueError(pt["kind"])
