@@ -178,14 +178,8 @@ def record_boundary_map(study_dir, out_file, summary: dict | None = None) -> Pat
     for i, row in enumerate(rows):
         name = _ramp_name(row, i)
         file = study / row.get("series_file", f"ramps/{name}.parquet")
-        try:
-            series = pd.read_parquet(file)
-        except (OSError, ValueError) as exc:
-            raise UserError(f"{file}: ramp series not readable ({exc})") from None
-        missing = [c for c in ("t_s", "x_m", "y_m", "psi_rad", "V_m_s", "Omega_rad_s", "N1_N", "N2_N")
-                   if c not in series.columns]
-        if missing:
-            raise UserError(f"{file}: ramp series lacks column(s) {', '.join(missing)}")
+        series = _read_table(file, pd.read_parquet, ("t_s", "x_m", "y_m", "psi_rad", "V_m_s", "Omega_rad_s", "N1_N",
+                                                     "N2_N"), what="ramp series ")
         ramp_onsets = onsets[onsets["ramp"] == i] if onsets is not None else None
         ramps.append((name, row, series, ramp_onsets))
     out = Path(out_file)
@@ -245,32 +239,29 @@ def _read_json(file: Path) -> dict:
     return data
 
 
-def _read_eq5(file: Path) -> pd.DataFrame | None:
-    if not file.exists():
-        return None
+def _read_table(file: Path, read, columns, what: str = "", empty_is_none: bool = False) -> pd.DataFrame | None:
+    """`read(file)` (a pandas reader) with the `columns` it must have, a clear error otherwise;
+    `empty_is_none`: a table without rows is None (nothing to record)."""
     try:
-        table = pd.read_parquet(file)
+        table = read(file)
     except (OSError, ValueError) as exc:
-        raise UserError(f"{file}: not readable ({exc})") from None
-    missing = [c for c in EQ5_COLUMNS if c not in table.columns]
+        raise UserError(f"{file}: {what}not readable ({exc})") from None
+    if empty_is_none and table.empty:
+        return None
+    missing = [c for c in columns if c not in table.columns]
     if missing:
-        raise UserError(f"{file}: lacks column(s) {', '.join(missing)}")
+        raise UserError(f"{file}: {what}lacks column(s) {', '.join(missing)}")
     return table
+
+
+def _read_eq5(file: Path) -> pd.DataFrame | None:
+    return _read_table(file, pd.read_parquet, EQ5_COLUMNS) if file.exists() else None
 
 
 def _read_onsets(file: Path) -> pd.DataFrame | None:
     if not file.exists():
         return None
-    try:
-        table = pd.read_csv(file)
-    except (OSError, ValueError) as exc:
-        raise UserError(f"{file}: not readable ({exc})") from None
-    if table.empty:
-        return None
-    missing = [c for c in ("ramp", "t_s", "kind") if c not in table.columns]
-    if missing:
-        raise UserError(f"{file}: lacks column(s) {', '.join(missing)}")
-    return table
+    return _read_table(file, pd.read_csv, ("ramp", "t_s", "kind"), empty_is_none=True)
 
 
 def _scenario_path(name: str):
