@@ -139,7 +139,6 @@ class Simulation:
         others = np.delete(self.m.dof_frictionloss, self.ix.wheel_dof)
         self._wheel_rows_first = (self._dof_friction_rows_only and self.m.neq == 0 and not np.any(others > 0)
                                   and self._wheel_dofs[0] < self._wheel_dofs[1])
-        self._fl_on = (False, False)  # which wheel hinge has friction loss > 0 in this tick
         S = mujoco.mjtState
         self._state_sig = int(S.mjSTATE_TIME | S.mjSTATE_QPOS | S.mjSTATE_QVEL | S.mjSTATE_ACT | S.mjSTATE_CTRL)
         self._state_end = 1 + self.m.nq + self.m.nv + self.m.na + self.m.nu  # a log row's state part
@@ -178,10 +177,8 @@ class Simulation:
             # extra mj_forward does not change the trajectory)
             dof0, dof1 = self._wheel_dofs
             N1, N2 = self._last_N
-            fl0, fl1 = self._delta * max(N1, 0.0), self._delta * max(N2, 0.0)
-            self._fl[dof0] = fl0
-            self._fl[dof1] = fl1
-            self._fl_on = (fl0 > 0.0, fl1 > 0.0)
+            self._fl[dof0] = self._delta * max(N1, 0.0)
+            self._fl[dof1] = self._delta * max(N2, 0.0)
             if self._floor:
                 # the hinge's friction-loss torque tau_k acts on the wheel and, as reaction, -tau_k
                 # on the chassis; the floor couple of rolling resistance has its reaction in the
@@ -268,10 +265,12 @@ class Simulation:
 
     # ---- one record -----------------------------------------------------------------------
     def _rolling_pair(self) -> tuple[float, float]:
-        """`rolling_torques` for mode "frictionloss" as two floats (the per-tick version)."""
+        """The wheel hinges' friction-loss torques now (N m), as two floats: mode "frictionloss" of
+        `rolling_torques`, and the per-tick look-up."""
         d = self.d
         if self._wheel_rows_first:  # rows 0, 1: the wheels' friction-loss rows, those that exist
-            on0, on1 = self._fl_on
+            fl, (dof0, dof1) = self._fl, self._wheel_dofs
+            on0, on1 = fl[dof0] > 0.0, fl[dof1] > 0.0  # a row exists only for friction loss > 0
             if on0 and on1:
                 f0, f1 = d.efc_force[:2].tolist()
                 return f0, f1
@@ -318,17 +317,7 @@ class Simulation:
         d = self.d
         out = np.zeros(2)
         if self.s.rolling == "frictionloss":
-            # MuJoCo orders constraint rows equality, friction loss (by dof), limits, contacts; the
-            # only friction-loss rows are the two wheel hinges', so look at the first few rows
-            ty, ids, f = d.efc_type, d.efc_id, d.efc_force
-            dof0, dof1 = self._wheel_dofs
-            for row in range(min(d.nefc, 4)):
-                if ty[row] != self._fl_type:
-                    break
-                if ids[row] == dof0:
-                    out[0] = f[row]
-                elif ids[row] == dof1:
-                    out[1] = f[row]
+            out[:] = self._rolling_pair()
         elif self.s.rolling == "condim6":
             axle = d.xmat[self._chassis].reshape(3, 3)[:, 1]
             for k in range(2):

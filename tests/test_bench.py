@@ -116,7 +116,7 @@ def test_rolling_pair_fast_rows_equal_the_general_lookup(paper):
         general = sim._rolling_pair()
         sim._wheel_rows_first = True
         assert fast == general, k
-        seen.add(sim._fl_on)
+        seen.add(tuple(bool(sim.m.dof_frictionloss[k] > 0) for k in sim._wheel_dofs))
         if 20 <= k < 40:  # wheel 1 without friction loss in the next tick, as if lifted
             sim._last_N = (0.0, sim._last_N[1])
         elif k >= 40:
