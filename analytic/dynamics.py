@@ -92,7 +92,7 @@ def solve(p: Params, V, Om, i1, i2, s1, s2) -> Instant:
         Od = (T + l_r * (a1 - a2)) / (J - l_r * (b1 - b2))
         M1, M2 = a1 + b1 * Od, a2 + b2 * Od
         Vd = (F + (M1 + M2) / r) / m
-        return Instant(Vd, Od, M1, M2, N10 + d1 * Od, N20 + d2 * Od)  # eq. (5), affine in Omegadot
+        return Instant(Vd, Od, M1, M2, *eq.normal_forces_at((N10, N20, d1, d2), Od))
     ml2 = m * l * l
     with np.errstate(divide="ignore", invalid="ignore"):
         Od_rr = (T + l_r * (a1 - a2)) / (J - l_r * (b1 - b2))  # both rolling
@@ -109,7 +109,7 @@ def solve(p: Params, V, Om, i1, i2, s1, s2) -> Instant:
     M2 = np.where(both, -0.5 * r * (F - T / l), M2)
     Vd = np.where(roll1 & roll2, (F + (M1 + M2) / r) / m, np.where(roll1, l * Od, -l * Od))
     Vd = np.where(both, zero, Vd)
-    return Instant(Vd, Od, M1, M2, N10 + d1 * Od, N20 + d2 * Od)  # eq. (5), affine in Omegadot
+    return Instant(Vd, Od, M1, M2, *eq.normal_forces_at((N10, N20, d1, d2), Od))
 
 
 def choose_modes(p: Params, V, Omega, i1, i2, hint=(0.0, 0.0)):

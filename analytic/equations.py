@@ -89,8 +89,13 @@ def normal_forces_affine(p: Params, V, Omega):
 
 def normal_forces(p: Params, V, Omega, Omegadot):
     """N1, N2 of eq. (5) (reformulated, see `normal_forces_affine`), N."""
-    N10, N20, d1, d2 = normal_forces_affine(p, V, Omega)
-    return N10 + d1 * Omegadot, N20 + d2 * Omegadot
+    return normal_forces_at(normal_forces_affine(p, V, Omega), Omegadot)
+
+
+def normal_forces_at(affine, Omegadot):
+    """N1, N2 of eq. (5) from its affine form (the tuple of `normal_forces_affine`) at Omegadot, N."""
+    N10, N20, d1, d2 = affine
+    return N10 + d1 * Omegadot, N20 + d2 * Omegadot  # eq. (5)
 
 
 def beta_eq7(p: Params, V, Omega):
