@@ -5,7 +5,7 @@ midpoint, at height r above the floor):
 
 * ``chassis`` on a free joint: mass m1, centre of mass placed so that the whole robot's centre
   of mass C1 is at (a, 0, h - r) in the chassis frame (height h above the floor), yaw inertia
-  chosen so that the whole robot's yaw inertia about C1 is J1 (see `mass_properties`);
+  chosen so that the whole robot's yaw inertia about C1 is J1 (`diffdrive.mass_layout.mass_properties`);
   carries the smooth caster sphere at C2 (a + a1 ahead of A) and the sites A, C1, C5.
 * ``wheel_right`` (wheel 1, y1 = -l) and ``wheel_left`` (wheel 2, y1 = +l) on hinges about y1:
   mass mk, spin inertia Jky, the rotor's reflected inertia n^2 Jry as joint armature.
@@ -20,59 +20,24 @@ definitions (masses, inertias, lengths, motor constants).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path as FsPath
 
 import mujoco
 import numpy as np
 
 from diffdrive.errors import UserError
+from diffdrive.mass_layout import (  # noqa: F401  (re-exported: tests and studies import them from here)
+    CHASSIS_ROLLPITCH_FRACTION,
+    WHEEL_TRANSVERSE_FRACTION,
+    MassProperties,
+    mass_properties,
+)
 from diffdrive.params import Params
 from diffdrive.path import Path
 from mujoco_model.settings import DEFAULT, MujocoSettings
 
-# wheel transverse inertia (about a diameter) as a fraction of Jky: a thin disc has 1/2, a disc of
-# finite width a little more; the paper gives none (it only enters roll/pitch, and J1 includes it)
-WHEEL_TRANSVERSE_FRACTION = 0.6
-# chassis roll and pitch inertia about its own centre of mass as a fraction of its own yaw
-# inertia: a flat plate has Ixx + Iyy = Izz; the paper gives none (only roll/pitch transients)
-CHASSIS_ROLLPITCH_FRACTION = 0.6
-
 WHEEL_NAMES = ("wheel_right", "wheel_left")  # wheel 1 (y1 = -l), wheel 2 (y1 = +l)
 SENSOR_NAMES = ("contact_wheel_right", "contact_wheel_left", "contact_caster")
-
-
-@dataclass(frozen=True)
-class MassProperties:
-    """Which body gets which mass and inertia (chassis frame, origin A, metres)."""
-
-    chassis_mass: float
-    chassis_com: tuple[float, float, float]
-    chassis_inertia: tuple[float, float, float]  # principal, about the chassis' own COM
-    wheel_mass: float
-    wheel_inertia: tuple[float, float, float]  # (transverse, spin Jky, transverse)
-    armature: float  # n^2 Jry on each wheel hinge
-    com: tuple[float, float, float]  # the whole robot's COM C1 = (a, 0, h - r)
-
-
-def mass_properties(p: Params) -> MassProperties:
-    """Masses and inertias such that the assembled robot has the paper's m1, mk, a, h, J1, Jky, Jry.
-
-    chassis COM: m1 x_p + mk (0, -l, 0) + mk (0, l, 0) = M (a, 0, h - r)  =>  x_p = M (a, 0, h-r) / m1.
-    yaw about C1: J1 = Izz_p + m1 |x_p - C1|^2_xy + 2 (Jkt + mk (a^2 + l^2))  =>  Izz_p.
-    """
-    M = p.M
-    com = (p.a, 0.0, p.h - p.r)
-    xp = tuple(M * c / p.m1 for c in com)
-    d2 = (xp[0] - p.a) ** 2  # chassis COM to C1, horizontal
-    Jkt = WHEEL_TRANSVERSE_FRACTION * p.Jky
-    Izz = p.J1 - p.m1 * d2 - 2.0 * (Jkt + p.mk * (p.a**2 + p.l**2))
-    if not Izz > 0:
-        raise UserError(
-            f"parameters J1 = {p.J1} kg m^2 is smaller than the wheels' share alone "
-            f"({p.J1 - Izz:.4g} kg m^2 = wheels at +-l = {p.l} m, a = {p.a} m): no chassis inertia fits")
-    Ixy = CHASSIS_ROLLPITCH_FRACTION * Izz
-    return MassProperties(p.m1, xp, (Ixy, Ixy, Izz), p.mk, (Jkt, p.Jky, Jkt), p.n**2 * p.Jry, com)
 
 
 def _add_defaults(spec: mujoco.MjSpec, p: Params, s: MujocoSettings) -> None:
