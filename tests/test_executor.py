@@ -2,14 +2,13 @@
 
 import time
 
+import distributed
 import numpy as np
 import pytest
 
 from compare import runners
 from compare.executor import run_points
 from diffdrive.errors import UserError
-
-distributed = pytest.importorskip("distributed")
 
 
 def _maybe_fail(point):

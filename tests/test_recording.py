@@ -13,6 +13,7 @@ from collections import defaultdict
 import numpy as np
 import pandas as pd
 import pytest
+from rerun.chunk import RrdReader
 
 from diffdrive.errors import UserError
 from diffdrive.params import Params
@@ -20,9 +21,6 @@ from diffdrive.results import Event, RunResult
 from diffdrive.scenarios import get
 from reports import recording
 from reports.recording import FORCE_SCALE_M_PER_N, TIMELINE, record_runs, record_study, recording_id
-
-rerun = pytest.importorskip("rerun")
-from rerun.chunk import RrdReader  # noqa: E402
 
 STEER_S = 3.6  # s: past the steering step (3 s) and MuJoCo's line_lost (3.53 s)
 
