@@ -11,13 +11,14 @@ from diffdrive.errors import UserError
 from diffdrive.params import Params
 from diffdrive.results import RunResult
 from diffdrive.scenarios import Scenario, get
+from drake_model.run import run as run_drake
 from mujoco_model.run import run as run_mujoco  # imported here: forked sweep workers inherit its compiled kernel
 
 ANALYTIC_MODELS = {"analytic": "as_printed", "analytic-consistent": "consistent"}
 
 
 def run(model: str, p: Params, scenario: Scenario, duration_s: float | None = None) -> RunResult:
-    """`model` is "mujoco", "analytic" (eq. 3 as printed) or "analytic-consistent"."""
+    """`model` is "mujoco", "drake", "analytic" (eq. 3 as printed) or "analytic-consistent"."""
     if model in ANALYTIC_MODELS:
         res = simulate(p.replace(gyroscopic=ANALYTIC_MODELS[model]), scenario, duration_s)
         res.model = model
@@ -27,6 +28,11 @@ def run(model: str, p: Params, scenario: Scenario, duration_s: float | None = No
                           duration_s=scenario.duration_s if duration_s is None else duration_s,
                           x_stop=scenario.x_stop, start=scenario.start,
                           initial_velocity=scenario.initial_velocity, name=scenario.name)
+    if model == "drake":
+        return run_drake(p, scenario.path, voltages=scenario.open_loop,
+                         duration_s=scenario.duration_s if duration_s is None else duration_s,
+                         x_stop=scenario.x_stop, start=scenario.start,
+                         initial_velocity=scenario.initial_velocity, name=scenario.name)
     raise UserError(f"unknown model {model!r}")
 
 

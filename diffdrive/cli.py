@@ -1,7 +1,7 @@
 """The `diffdrive` command line.
 
     diffdrive params [--param NAME=VALUE ...] [--params FILE.toml] [--save FILE.toml]
-    diffdrive run SCENARIO --model {analytic,mujoco} [--param ...] [--params FILE] [--duration S] --out DIR
+    diffdrive run SCENARIO --model {analytic,mujoco,drake} [--param ...] [--params FILE] [--duration S] --out DIR
                   [--rrd FILE]
     diffdrive study [--quick] [--out DIR] [--jobs N] [--executor {local,dask} --scheduler ADDRESS]
     diffdrive report DIR [--readme README.md]
@@ -22,7 +22,7 @@ from pathlib import Path
 from diffdrive.errors import UserError
 from diffdrive.params import Params, parse_assignment
 
-MODELS = ("analytic", "mujoco")
+MODELS = ("analytic", "mujoco", "drake")
 
 
 def load_params(args) -> Params:
@@ -47,6 +47,12 @@ def run_model(p: Params, scenario_name: str, model: str, duration_s: float | Non
         except ImportError as exc:
             raise UserError(f"the MuJoCo model is not available: {exc}") from None
         return run_scenario(p, scenario, duration_s)
+    if model == "drake":
+        try:
+            from drake_model.run import run_scenario as run_drake_scenario
+        except ImportError as exc:
+            raise UserError(f"the Drake model is not available: {exc}") from None
+        return run_drake_scenario(p, scenario, duration_s)
     raise UserError(f"unknown model {model!r}; known: {', '.join(MODELS)}")
 
 
