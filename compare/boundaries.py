@@ -1,14 +1,17 @@
-"""Fig. 6 and the lift-off family: MuJoCo's observed onsets on quasi-static ramps against eqs. (8),
-(13) and the extended criteria.
+"""Fig. 6 and the lift-off family: the engines' observed onsets on quasi-static ramps against
+eqs. (8), (13), the determinate turn limit and the solver-dependent first-saturation band.
 
 Families (`points(quick)`):
 
 * ``boundary``: h in {r, 0.375, 0.5} m, f in {0.4, 0.7}, radii {0.5, 1, 2} m (quick: 1 m), the
   paper's a = 0.15 m;
-* ``liftoff``: a real wheel lift-off. With a = 0.15 m the inner wheel must brake to supply the yaw
-  moment a (m1 + 2 mk) a_y while its load vanishes, so it always slips first (8-ext); with the
-  centre of mass near the axle (a = 0.02 m, 0.05 m) and a grippy floor the braking demand is small
-  and the ramp reaches N_k = 0 (h = 0.5 m, R = 1 m, f in {1.0, 1.5}; quick: a = 0.02 m, f = 1.0).
+* ``liftoff``: the centre of mass near the axle (a = 0.02 m, 0.05 m), h = 0.5 m, a grippy floor
+  (f in {1.0, 1.5}), R = 1 m (quick: a = 0.02 m, f = 1.0): the inner wheel's load comes close to
+  zero before the determinate limit, where eq. (13) can be judged on the trusted load.
+
+A ramp's row (``boundaries``, docs/schema.md) holds the predictions, which do not depend on an
+engine, and ``engines: {name: entry}`` with each engine's observations (`compare.observed`).
+`evaluate` runs one ramp in one engine; `merge` joins the engines' entries of the same ramp.
 """
 
 from __future__ import annotations
@@ -17,81 +20,118 @@ import math
 
 import numpy as np
 
-from compare import metrics, runners
+from analytic.turn_limit import first_saturation, margin_slope
+from compare import metrics, observed, runners
+from compare.ramp import QUASI_STATIC_FRACTION
+from diffdrive.onsets import DEFAULT as ONSETS
 
-KINDS = ("lateral_slip", "longitudinal_slip", "liftoff")
+ENGINES = ("mujoco", "drake")
+LOG_RATE_HZ = 500.0  # the engines' default log rate (mujoco_model.run, drake_model.run)
 
 
-def points(quick: bool, r: float) -> list[dict]:
+def points(quick: bool, r: float, engines: tuple[str, ...] = ("mujoco",)) -> list[dict]:
+    """The study's ramps, one point per ramp and engine."""
     radii = (1.0,) if quick else (0.5, 1.0, 2.0)
-    out = [{"kind": "ramp", "family": "boundary", "params": {"h": h, "f": f}, "radius": R}
-           for h in (r, 0.375, 0.5) for f in (0.4, 0.7) for R in radii]
+    ramps = [{"family": "boundary", "params": {"h": h, "f": f}, "radius": R}
+             for h in (r, 0.375, 0.5) for f in (0.4, 0.7) for R in radii]
     lift = [(0.02, 1.0)] if quick else [(0.02, 1.0), (0.02, 1.5), (0.05, 1.5)]
-    out += [{"kind": "ramp", "family": "liftoff", "params": {"h": 0.5, "f": f, "a": a}, "radius": 1.0}
-            for a, f in lift]
-    return out
+    ramps += [{"family": "liftoff", "params": {"h": 0.5, "f": f, "a": a}, "radius": 1.0} for a, f in lift]
+    return [{"kind": "ramp", "engine": e, **rp} for rp in ramps for e in engines]
+
+
+def ramp_key(point: dict) -> tuple:
+    """What identifies a ramp across engines."""
+    return (point["family"], tuple(sorted(point["params"].items())), point["radius"])
+
+
+def predictions(p, radius: float) -> dict:
+    """The engine-independent part of a ramp's row: the ramp, eq. (8), eq. (13), 13-ext, the
+    determinate limit with its binding constraint, the first-saturation band and the onset
+    resolution (the relative tolerance of every onset ratio on this ramp)."""
+    rp, pred = runners.ramp_for(p, radius)
+    lim = pred["limit"]
+    eq_sat = first_saturation(p, radius, rp.alpha, "equal")
+    prop_sat = first_saturation(p, radius, rp.alpha, "proportional")
+    return {
+        "h_m": p.h, "f": p.f, "a_m": p.a, "radius_m": rp.radius,
+        "eq8_slip_VOmega": pred["eq8_slip"], "eq13_liftoff_VOmega": pred["eq13_liftoff"],
+        "ext_liftoff_VOmega": _finite(pred["ext_liftoff"]),
+        "limit_VOmega": _finite(lim["VOmega"]), "limit_binding": lim["binding"], "limit_wheel": lim["wheel"],
+        "limit_kind1": lim["kind1"], "limit_kind2": lim["kind2"],
+        "equal_split_VOmega": _finite(eq_sat["VOmega"]), "equal_split_wheel": eq_sat["wheel"],
+        "proportional_split_VOmega": _finite(prop_sat["VOmega"]), "proportional_split_wheel": prop_sat["wheel"],
+        "onset_resolution": onset_resolution(p, rp, lim["VOmega"]),
+        "ramp_VOmega_start": rp.q_start, "ramp_VOmega_end": rp.q_end, "ramp_dVdt_m_s2": rp.alpha,
+        "ramp_duration_s": rp.duration_s,
+    }
+
+
+def onset_resolution(p, rp, q_limit: float) -> float:
+    """What the ramp itself can resolve of an onset at V |Omega| = q_limit, relative: the detector's
+    timing (the ramp's d(V |Omega|)/dt times the sustain time and one log interval) plus how far the
+    loads may stray from the quasi-static ones (QUASI_STATIC_FRACTION Ns on N_k, i.e. f times that on
+    a friction budget) moves the limit along the margin's slope."""
+    if not math.isfinite(q_limit):
+        return float("nan")
+    V = math.sqrt(q_limit * rp.radius)
+    q_rate = 2 * V * rp.alpha / rp.radius  # d(V^2 / R)/dt, m/s^3
+    timing = q_rate * (ONSETS.sustain_s + 1.0 / LOG_RATE_HZ)
+    loads = p.f * QUASI_STATIC_FRACTION * p.Ns / abs(margin_slope(p, rp.radius, rp.alpha, q_limit))
+    return (timing + loads) / q_limit
 
 
 def evaluate(point: dict) -> dict:
-    """Run one ramp (in a worker) and reduce it to its boundary row and a 50 Hz time series."""
+    """Run one ramp in one engine (in a worker): the ramp's predictions, the engine's entry, its
+    onset rows and a 50 Hz time series, both ending `observed.POST_ONSET_S` after the onset."""
     out = runners.ramp(point)
-    res, rp, pred = out["result"], out["ramp"], out["predictions"]
-    p = res.params
-    onsets = metrics.mujoco_onsets(res)
-    first = onsets[0] if onsets else None
-    row = {
-        "family": point["family"], "h_m": p.h, "f": p.f, "a_m": p.a, "radius_m": rp.radius,
-        "eq8_slip_VOmega": pred["eq8_slip"], "eq13_liftoff_VOmega": pred["eq13_liftoff"],
-        "mujoco_onset_VOmega": first["VOmega_m_s2"] if first else None,
-        "mujoco_onset_kind": first["kind"] if first else "none",
-        "mujoco_onset_wheel": first["wheel"] if first else None,
-        "mujoco_onset_radius_m": first["radius_m"] if first else None,
-        "extended_onset_VOmega": _nanmin(pred["ext_slip"], pred["ext_liftoff"]),
-        "extended_onset_kind": _ext_kind(pred),
-        "ext_slip_VOmega": pred["ext_slip"], "ext_liftoff_VOmega": pred["ext_liftoff"],
-        "ext_slip_wheel": pred["ext_slip_wheel"],
-        "ramp_VOmega_start": rp.q_start, "ramp_VOmega_end": rp.q_end, "ramp_rate_m_s3": rp.alpha,
-        "ramp_duration_s": rp.duration_s,
-    }
-    slips = [o for o in onsets if o["kind"] != "liftoff"]
-    row["first_slip_VOmega"] = slips[0]["VOmega_m_s2"] if slips else None  # earliest slip of any kind
-    for kind in KINDS:  # the first onset of each kind, separately, and its wheel
-        hit = next((o for o in onsets if o["kind"] == kind), None)
-        row[f"first_{kind}_VOmega"] = hit["VOmega_m_s2"] if hit else None
-        row[f"first_{kind}_wheel"] = hit["wheel"] if hit else None
-    row.update(_inner_wheel(p, res, onsets))
+    res, rp = out["result"], out["ramp"]
+    entry = observed.observe(res, rp.radius)
+    entry.update(_inner_wheel(res.params, res, entry))
+    t_end = entry["series_end_s"]
     step = max(1, int(round(len(res.t) / max(res.t[-1], 1e-9) / 50.0)))
-    series = res.to_pandas().iloc[::step].reset_index(drop=True)
-    return {"row": row, "onsets": onsets, "series": series}
+    series = res.to_pandas()
+    series = series[series["t_s"] <= t_end + 1e-12].iloc[::step].reset_index(drop=True)
+    return {"row": {"family": point["family"], **predictions(res.params, rp.radius)}, "engine": res.model,
+            "entry": entry, "onsets": observed.onset_rows(res, t_end), "series": series}
 
 
-# the inner wheel's load is trusted until this long before it first slides along its rolling
-# direction or loses contact: MuJoCo's normal force of a sliding contact chatters (docs/mujoco_model.md)
+def merge(results: list[tuple[dict, dict]]) -> list[dict]:
+    """Join `evaluate`'s results of the same ramp (one per engine) into one row each, in the order
+    of their first appearance: the row's predictions and ``engines: {engine: entry}``."""
+    rows: dict[tuple, dict] = {}
+    for point, value in results:
+        row = rows.setdefault(ramp_key(point), {**value["row"], "engines": {}})
+        row["engines"][value["engine"]] = value["entry"]
+    return list(rows.values())
+
+
+# the inner wheel's load is trusted until this long before it first slides or loses contact ...
 RELIABLE_MARGIN_S = 0.05
+# ... and from this long after the ramp's rolling start: the soft contacts take up their new loads
+# within it (measured, lift-off ramp: |5-ext - N2| 1.5 % Ns at 0.05-0.1 s, 0.1 % at 0.1-0.2 s,
+# below 0.04 % from 0.2 s to 1 s)
+RAMP_SETTLE_S = 0.2
 # lift-off is extrapolated from the last EXTRAP_FRACTION of the trusted V|Omega| range, and only
 # when the trusted data come within NEAR_ZERO_FRACTION * Ns of zero load
 EXTRAP_FRACTION = 0.2
-CONTACT_LOST_FRACTION = 0.01  # a logged N2 below 1 % Ns: the contact has started to chatter
-# a rolling wheel creeps along its rolling direction at <= 1.6e-6 m/s (docs/mujoco_model.md); 600x
-# that marks the start of sliding, 20x below the 0.02 m/s at which a slip onset is declared
-SLIDE_SPEED = 1e-3  # m/s
 NEAR_ZERO_FRACTION = 0.25
 
 
-def _inner_wheel(p, res, onsets) -> dict:
+def _inner_wheel(p, res, entry: dict) -> dict:
     """Eq. (5) where it matters: the inner (left, 2) wheel's load as it falls towards zero.
 
-    Returns the largest error of eq. (5) and of 5-ext on MuJoCo's own state over the trusted part
-    of the ramp (as a fraction of Ns), and the V|Omega| at which MuJoCo's trusted N2(V|Omega|),
-    extrapolated linearly, reaches zero (`liftoff_extrapolated_VOmega`)."""
-    stops = [o["t_s"] for o in onsets if o["wheel"] == 2 and o["kind"] in ("longitudinal_slip", "liftoff")]
-    lost = res.t[res["N2_N"] < CONTACT_LOST_FRACTION * p.Ns]  # single-sample losses count here
-    sliding = res.t[np.abs(res["vslip_long2_m_s"]) > SLIDE_SPEED]  # sliding starts below the event threshold
-    stops += [float(x[0]) for x in (lost, sliding) if len(x)]
+    Returns the largest error of eq. (5) and of 5-ext on the engine's own state over the trusted
+    part of the ramp (as a fraction of Ns; trusted: until RELIABLE_MARGIN_S before the first sliding
+    or lift-off of any wheel), and the V|Omega| at which the trusted N2(V|Omega|), extrapolated
+    linearly over its last EXTRAP_FRACTION, reaches zero (`liftoff_extrapolated_VOmega`, with its
+    fit window)."""
+    stops = [t for t in (entry["sliding_onset_t_s"],) if t is not None]
+    stops += [e.t_s for e in res.events if e.kind == "liftoff"][:1]
     t_stop = (min(stops) if stops else res.t[-1]) - RELIABLE_MARGIN_S
-    sel = (res.t <= t_stop) & (res.t > 0.05)
+    sel = (res.t <= t_stop) & (res.t > RAMP_SETTLE_S)
     out = {"inner_trusted_until_s": float(t_stop), "inner_N_err_eq5_over_Ns": None,
-           "inner_N_err_ext_over_Ns": None, "inner_N_min_trusted_N": None, "liftoff_extrapolated_VOmega": None}
+           "inner_N_err_ext_over_Ns": None, "inner_N_min_trusted_N": None, "liftoff_extrapolated_VOmega": None,
+           "liftoff_fit_VOmega": None}
     if sel.sum() < 10:
         return out
     N2 = res["N2_N"][sel]
@@ -100,28 +140,34 @@ def _inner_wheel(p, res, onsets) -> dict:
         out[key] = float(np.max(np.abs(pred - N2)) / p.Ns)
     q = np.abs(res["V_m_s"] * res["Omega_rad_s"])[sel]
     out["inner_N_min_trusted_N"] = float(N2.min())
-    window = q >= q.max() - EXTRAP_FRACTION * (q.max() - q.min())
+    lo = q.max() - EXTRAP_FRACTION * (q.max() - q.min())
+    window = q >= lo
     slope, icpt = np.polyfit(q[window], N2[window], 1)
     if N2[-1] < NEAR_ZERO_FRACTION * p.Ns and slope < 0:
         out["liftoff_extrapolated_VOmega"] = float(-icpt / slope)
+        out["liftoff_fit_VOmega"] = [float(lo), float(q.max())]
     return out
 
 
-def _nanmin(*values):
-    finite = [v for v in values if v is not None and math.isfinite(v)]
-    return min(finite) if finite else None
-
-
-def _ext_kind(pred: dict) -> str:
-    s, lo = pred["ext_slip"], pred["ext_liftoff"]
-    if not math.isfinite(s) and not math.isfinite(lo):
-        return "none"
-    if math.isfinite(lo) and (not math.isfinite(s) or lo < s):
-        return "liftoff"
-    return pred["ext_slip_kind"]  # the larger force component of the wheel that slips first
+def _finite(v):
+    return float(v) if v is not None and math.isfinite(v) else None
 
 
 def ratio(pred, obs) -> float | None:
     if pred is None or obs is None or not np.isfinite(pred) or not obs:
         return None
     return float(pred / obs)
+
+
+def binding_matches(row: dict, entry: dict) -> bool | None:
+    """Does the engine's sliding onset show what the determinate limit's binding constraint predicts?
+    ``lateral_capacity``: both wheels slide together (the robot as a whole loses the lateral force);
+    ``inner_traction`` / ``outer_traction``: that wheel alone slides, along its rolling direction.
+    None when the engine shows no sliding onset or the limit is not reached."""
+    binding, mode = row["limit_binding"], entry["sliding_mode"]
+    if mode is None or binding == "none":
+        return None
+    if binding == "lateral_capacity":
+        return mode == "both_wheels"
+    return (mode == "one_wheel" and entry["sliding_onset_wheel"] == row["limit_wheel"]
+            and entry["sliding_onset_kind"] == "longitudinal")

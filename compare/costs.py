@@ -12,7 +12,7 @@ from diffdrive.scenarios import get
 
 # wall time per simulated second, relative to a MuJoCo run's, from `diffdrive bench` (reference
 # integrator ~0.12 s per simulated s of the s-curve, the MuJoCo runner ~0.045 s)
-SIM_COST = {"mujoco": 1.0, "analytic": 2.7, "analytic-consistent": 2.7}
+SIM_COST = {"mujoco": 1.0, "analytic": 2.7, "analytic-consistent": 2.7, "drake": 20.0}
 RUNS_PER_DELTA_POINT = 2  # the U0 recalibration's usual number of runs (compare.delta_sweep)
 
 
@@ -24,5 +24,5 @@ def point_cost(pt: dict) -> float:
         return SIM_COST[pt["model"]] * RUNS_PER_DELTA_POINT * pt["T_target"]
     if pt["kind"] == "ramp":
         rp, _ = runners.ramp_for(Params().replace(**pt["params"]), pt["radius"])
-        return SIM_COST["mujoco"] * rp.duration_s
+        return SIM_COST[pt.get("engine", "mujoco")] * rp.duration_s
     raise ValueError(pt["kind"])

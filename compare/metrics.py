@@ -7,8 +7,6 @@ model's own run of the same scenario (formula and trajectory together).
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 from scipy.signal import savgol_filter
 
@@ -100,26 +98,3 @@ def signal_rms(a: RunResult, b: RunResult, column: str) -> float:
     """RMS difference of one column between two runs on a's time grid (within both)."""
     t = a.t[a.t <= b.t[-1]]
     return float(np.sqrt(np.mean((on_grid(a, column, t) - on_grid(b, column, t)) ** 2)))
-
-
-_WHEEL = re.compile(r"wheel (\d)")
-
-
-def mujoco_onsets(res: RunResult) -> list[dict]:
-    """MuJoCo's slip and lift-off onsets, in time order: {t_s, kind, wheel, VOmega_m_s2, radius_m}.
-
-    kind is `lateral_slip`, `longitudinal_slip` or `liftoff`; VOmega is V |Omega| at that instant
-    and radius_m the instantaneous radius V / Omega of A's path."""
-    out = []
-    for e in res.events:
-        if e.kind not in ("slip_onset", "liftoff"):
-            continue
-        if e.kind == "liftoff":
-            kind = "liftoff"
-        else:
-            kind = "lateral_slip" if e.detail.startswith("lateral") else "longitudinal_slip"
-        m = _WHEEL.search(e.detail)
-        V, Om = on_grid(res, "V_m_s", np.array([e.t_s]))[0], on_grid(res, "Omega_rad_s", np.array([e.t_s]))[0]
-        out.append({"t_s": e.t_s, "kind": kind, "wheel": int(m.group(1)) if m else None,
-                    "VOmega_m_s2": float(abs(V * Om)), "radius_m": float(V / Om) if Om else float("inf")})
-    return sorted(out, key=lambda o: o["t_s"])

@@ -6,6 +6,7 @@ import math
 
 from analytic.extended import steady_onsets
 from analytic.reference import simulate
+from analytic.turn_limit import Q_MAX, turn_limit
 from compare.ramp import Ramp, ramp_rate, ramp_scenario
 from diffdrive.errors import UserError
 from diffdrive.params import Params
@@ -42,19 +43,32 @@ def named(point: dict) -> RunResult:
     return run(point["model"], p, get(point["scenario"]))
 
 
+# a ramp starts at this fraction of its first predicted onset (every wheel rolls well inside its
+# friction circle there, so the onset detector can measure the contacts' creep) and ends at
+# RAMP_END_FACTOR times the determinate limit or the 5-ext lift-off, whichever is first: beyond it no
+# engine can hold the turn, and what follows the sliding onset is not judged (compare.observed)
+RAMP_START_FRACTION = 0.6
+RAMP_END_FACTOR = 1.15
+
+
 def ramp_for(p: Params, radius: float) -> tuple[Ramp, dict]:
-    """The ramp that brackets every predicted onset at `radius`, and the predictions."""
+    """The ramp that brackets every onset an engine can show at `radius`, and the predictions:
+    `analytic.extended.steady_onsets` plus ``limit`` (`analytic.turn_limit.turn_limit` with the
+    ramp's own dV/dt)."""
     pred = steady_onsets(p, radius)
-    candidates = [v for k, v in pred.items() if k in ("eq8_slip", "eq13_liftoff", "ext_slip", "ext_liftoff")
-                  and v is not None and math.isfinite(v)]
-    first = min(candidates)
-    last = max(v for v in candidates if v <= 2.5 * first)
-    return Ramp(radius, 0.6 * first, 1.2 * last, ramp_rate(p, radius)), pred
+    alpha = ramp_rate(p, radius)
+    pred["limit"] = turn_limit(p, radius, alpha)
+    ends = [v for v in (pred["limit"]["VOmega"], pred["ext_liftoff"]) if math.isfinite(v)]
+    if not ends:
+        raise UserError(f"no onset below {Q_MAX:g} m/s^2 on R = {radius} m for these parameters: nothing to ramp to")
+    starts = [v for v in (pred["ext_slip"], pred["ext_liftoff"], pred["limit"]["VOmega"]) if math.isfinite(v)]
+    return Ramp(radius, RAMP_START_FRACTION * min(starts), RAMP_END_FACTOR * min(ends), alpha), pred
 
 
 def ramp(point: dict) -> dict:
-    """point: {params, radius}: the MuJoCo ramp run and the predictions it is judged against."""
+    """point: {params, radius, engine (default "mujoco")}: the engine's ramp run and the predictions
+    it is judged against."""
     p = Params().replace(**point.get("params", {}))
     rp, pred = ramp_for(p, point["radius"])
-    res = run("mujoco", p, ramp_scenario(p, rp, name="ramp"))
+    res = run(point.get("engine", "mujoco"), p, ramp_scenario(p, rp, name="ramp"))
     return {"result": res, "ramp": rp, "predictions": pred}

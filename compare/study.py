@@ -31,6 +31,7 @@ from diffdrive.results import RunResult, atomic_dir, json_ready, versions
 from diffdrive.scenarios import get
 
 RUN_SCENARIOS = ("static", "step-steer", "s-curve")
+RAMP_ENGINES = ("mujoco",)  # the engines that run every ramp
 MODELS = ("mujoco", "analytic", "analytic-consistent")
 EQ5_SCENARIOS = ("step-steer", "s-curve")
 SETTLE_S = 0.1  # s: rows before this are left out of the eq. (5) metrics (the start transient)
@@ -52,8 +53,8 @@ def _describe(pt: dict) -> str:
         return f"{pt['scenario']} / {pt['model']}"
     if pt["kind"] == "delta":
         return f"delta-sweep {pt['model']} delta = {pt['delta']:.5g} m"
-    return (f"{pt['family']} h = {pt['params'].get('h')} m, f = {pt['params'].get('f')}, "
-            f"a = {pt['params'].get('a', 0.15)} m, R = {pt['radius']} m")
+    return (f"{pt['family']} ramp ({pt.get('engine', 'mujoco')}) h = {pt['params'].get('h')} m, "
+            f"f = {pt['params'].get('f')}, a = {pt['params'].get('a', 0.15)} m, R = {pt['radius']} m")
 
 
 def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = "diffdrive study",
@@ -75,7 +76,7 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
     T_target = metrics.traversal_time(ref, ref["x_m"][-1])
     stage2 = [{"kind": "delta", "model": m, "delta": f * p.delta, "T_target": T_target}
               for f in delta_sweep.factors(quick) for m in MODELS]
-    stage2 += boundaries.points(quick, p.r)
+    stage2 += boundaries.points(quick, p.r, RAMP_ENGINES)
     sweeps = run_points(_work, stage2, jobs, "sweeps", _describe, cost=point_cost, **pool)
     failures = [{"point": o.point, "error": o.error} for o in runs + sweeps if not o.ok]
 
@@ -92,7 +93,13 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
                                                      for k, r in (("analytic", a), ("analytic-consistent", c))}})
     delta_rows = [o.value for o in sweeps if o.ok and o.point["kind"] == "delta"]
     ramps = [(o.point, o.value) for o in sweeps if o.ok and o.point["kind"] == "ramp"]
-    boundary_rows = [v["row"] | {"series_file": f"ramps/ramp{i:02d}.parquet"} for i, (_, v) in enumerate(ramps)]
+    boundary_rows = boundaries.merge(ramps)
+    keys = list(dict.fromkeys(boundaries.ramp_key(pt) for pt, _ in ramps))
+    series_files = {}
+    for pt, v in ramps:
+        i = keys.index(boundaries.ramp_key(pt))
+        series_files[(i, v["engine"])] = f"ramps/ramp{i:02d}_{v['engine']}.parquet"
+        boundary_rows[i]["engines"][v["engine"]]["series_file"] = series_files[(i, v["engine"])]
     verdicts += _onset_verdicts(boundary_rows)
     ext_curves = extended_curves(p, boundary_rows)
     summary = {
@@ -118,16 +125,18 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
             table.to_parquet(tmp / "runs" / scenario / "eq5_on_mujoco_state.parquet", index=False)
         tables = {"verdicts": pd.DataFrame(verdicts), "eq5": pd.DataFrame(eq5_rows),
                   "gyroscopic": pd.DataFrame(gyro), "delta_sweep": pd.DataFrame(delta_rows),
-                  "boundaries": pd.DataFrame(boundary_rows),
-                  "onsets": pd.DataFrame([{"ramp": i, **o} for i, (_, v) in enumerate(ramps) for o in v["onsets"]]),
+                  "boundaries": _flat_boundaries(boundary_rows),
+                  "onsets": pd.DataFrame([{"ramp": keys.index(boundaries.ramp_key(pt)), "engine": v["engine"], **o}
+                                          for pt, v in ramps for o in v["onsets"]]),
                   "extended_curves": ext_curves, "trajectory": pd.json_normalize(trajectory)}
         (tmp / "tables").mkdir()
         for name, df in tables.items():
             df.to_csv(tmp / "tables" / f"{name}.csv", index=False)
             df.to_parquet(tmp / "tables" / f"{name}.parquet", index=False)
         (tmp / "ramps").mkdir()
-        for row, (_, v) in zip(boundary_rows, ramps, strict=True):
-            v["series"].to_parquet(tmp / row["series_file"], index=False)
+        for pt, v in ramps:
+            v["series"].to_parquet(tmp / series_files[(keys.index(boundaries.ramp_key(pt)), v["engine"])],
+                                   index=False)
         summary["wall_s"] = time.perf_counter() - t_start
         (tmp / "summary.json").write_text(json.dumps(json_ready(summary), indent=2, allow_nan=False))
     passed = sum(v["passed"] for v in verdicts)
@@ -138,21 +147,31 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
     return summary
 
 
+CURVE_RADII = np.geomspace(0.3, 5.0, 25)  # m: the turn radii of Fig. 6's predicted curves
+
+
 def extended_curves(p: Params, rows: list[dict]) -> pd.DataFrame:
-    """The extended criteria's steady onsets (8-ext slip, 13-ext lift-off) over turn radii, for
-    every (h, f, a) of the ramps, as points of the (V, |Omega|) plane (Fig. 6)."""
+    """Fig. 6's predicted curves for every (h, f, a) of the ramps, over turn radii, as points of the
+    (V, |Omega|) plane: the determinate limit (``limit``, with its binding constraint), the
+    first-saturation band (``equal_split``, ``proportional_split``: solver-dependent) and 13-ext's
+    lift-off (``ext_liftoff``), all for steady turns."""
     from analytic.extended import steady_onsets
+    from analytic.turn_limit import first_saturation, turn_limit
 
     out = []
     for h, f, a in sorted({(r["h_m"], r["f"], r["a_m"]) for r in rows}):
         q = p.replace(h=h, f=f, a=a)
-        for radius in np.geomspace(0.3, 5.0, 25):
-            pred = steady_onsets(q, float(radius))
-            for kind in ("ext_slip", "ext_liftoff"):
-                if np.isfinite(pred[kind]):
-                    V = float(np.sqrt(pred[kind] * radius))
-                    out.append({"h_m": h, "f": f, "a_m": a, "radius_m": float(radius), "criterion": kind,
-                                "VOmega_m_s2": pred[kind], "V_m_s": V, "Omega_rad_s": V / radius})
+        for radius in CURVE_RADII:
+            lim = turn_limit(q, float(radius))
+            values = {"limit": (lim["VOmega"], lim["binding"]),
+                      "equal_split": (first_saturation(q, float(radius), split="equal")["VOmega"], None),
+                      "proportional_split": (first_saturation(q, float(radius), split="proportional")["VOmega"], None),
+                      "ext_liftoff": (steady_onsets(q, float(radius))["ext_liftoff"], None)}
+            for criterion, (vo, binding) in values.items():
+                if np.isfinite(vo):
+                    V = float(np.sqrt(vo * radius))
+                    out.append({"h_m": h, "f": f, "a_m": a, "radius_m": float(radius), "criterion": criterion,
+                                "binding": binding, "VOmega_m_s2": float(vo), "V_m_s": V, "Omega_rad_s": V / radius})
     return pd.DataFrame(out)
 
 
@@ -193,22 +212,44 @@ def errata(p: Params, gyro: list[dict], rows: list[dict]) -> list[dict]:
                   "sensor bar far ahead of the axle, whatever the gain; the paper gives neither the sensor position "
                   "nor the unit of k", "evidence": f"Routh-Hurwitz bound d > {dmax:.2f} m at the run's speeds "
                   "(eq. 3 as printed); we use d = 2 m and k per centimetre (docs/path_sensor_controller.md)"})
-    ratios = [r["eq8_slip_VOmega"] / r["first_slip_VOmega"] for r in rows
-              if r["family"] == "boundary" and r["first_slip_VOmega"]]
-    if ratios:
-        items.append({"where": "eq. (8) / Fig. 6", "what": "eq. (8) ignores the traction forces the inner wheel needs "
-                      "for the yaw moment (m1+2mk) a a_y and how the lateral force splits: real slip comes first, "
-                      "at the inner wheel", "evidence": f"eq. (8) over MuJoCo's first slip: {min(ratios):.2f} to "
-                      f"{max(ratios):.2f} on {len(ratios)} ramps"})
-        items.append({"where": "Fig. 6 text", "what": "'lift-off can happen with h = 0.375 m': on this robot the inner "
-                      "wheel always slips (8-ext) before it lifts while a = 0.15 m", "evidence":
-                      "boundary table: first MuJoCo onset is slip of the inner wheel on every ramp"})
+    items += _onset_errata(rows)
     return items
 
 
-def _verdict(equation, scenario, metric, value, tolerance, unit, passed=None) -> dict:
+def _onset_errata(rows: list[dict]) -> list[dict]:
+    """Eq. (8) and Fig. 6's lift-off remark against the engines' sliding onsets (computed)."""
+    items = []
+    for engine in sorted({e for r in rows for e in r["engines"]}):
+        obs = [(r, r["engines"][engine]) for r in rows if engine in r["engines"] and r["family"] == "boundary"
+               and r["engines"][engine]["sliding_onset_VOmega"]]
+        if not obs:
+            continue
+        eq8 = [r["eq8_slip_VOmega"] / e["sliding_onset_VOmega"] for r, e in obs]
+        lim = [r["limit_VOmega"] / e["sliding_onset_VOmega"] for r, e in obs if r["limit_VOmega"]]
+        verdict = "non-conservative" if min(eq8) > 1 else ("conservative" if max(eq8) < 1 else "either way")
+        items.append({"where": "eq. (8) / Fig. 6", "what": f"eq. (8) is {verdict}: it predicts sliding at "
+                      f"{100 * (min(eq8) - 1):+.0f} % to {100 * (max(eq8) - 1):+.0f} % of the V |Omega| at which "
+                      f"{engine}'s robot starts to slide; it ignores the traction the yaw moment (m1+2mk) a a_y "
+                      "needs, which shares each wheel's friction circle",
+                      "evidence": f"{engine}, {len(obs)} ramps: eq. (8) over the sliding onset {min(eq8):.3f} to "
+                      f"{max(eq8):.3f}; the determinate turn limit over it {min(lim):.4f} to {max(lim):.4f}"})
+        first = [e["sliding_onset_kind"] for _, e in obs]
+        lifted_first = sum(k == "liftoff" for k in first)
+        h0375 = [(r, e) for r, e in obs if abs(r["h_m"] - 0.375) < 1e-9]
+        if h0375:
+            items.append({"where": "Fig. 6 text", "what": "'lift-off can happen with h = 0.375 m': on the paper's "
+                          f"robot (a = {h0375[0][0]['a_m']:g} m) a wheel "
+                          + ("slides before any wheel lifts" if lifted_first == 0 else "lifts first on some ramps"),
+                          "evidence": f"{engine}: first onset on the h = 0.375 m ramps: "
+                          + ", ".join(f"{e['sliding_onset_kind']} of wheel {e['sliding_onset_wheel']} at "
+                                      f"{e['sliding_onset_VOmega']:.3f} m/s^2 (eq. 13: {r['eq13_liftoff_VOmega']:.3f})"
+                                      for r, e in h0375)})
+    return items
+
+
+def _verdict(equation, scenario, metric, value, tolerance, unit, passed=None, engine="mujoco") -> dict:
     ok = (abs(value) <= tolerance) if passed is None else passed
-    return {"equation": equation, "scenario": scenario, "metric": metric, "value": float(value),
+    return {"equation": equation, "engine": engine, "scenario": scenario, "metric": metric, "value": float(value),
             "tolerance": float(tolerance), "unit": unit, "passed": bool(ok)}
 
 
@@ -257,30 +298,50 @@ def _gyroscopic(scenario: str, m: RunResult, a: RunResult, c: RunResult) -> list
     return rows
 
 
+def _flat_boundaries(rows: list[dict]) -> pd.DataFrame:
+    """The boundaries rows as a flat table: an engine's key ``k`` becomes ``{engine}_{k}``."""
+    flat = []
+    for r in rows:
+        out = {k: v for k, v in r.items() if k != "engines"}
+        for engine, entry in r["engines"].items():
+            out.update({f"{engine}_{k}": (json.dumps(json_ready(v)) if isinstance(v, dict | list) else v)
+                        for k, v in entry.items()})
+        flat.append(out)
+    return pd.DataFrame(flat)
+
+
+def ramp_label(r: dict) -> str:
+    return f"{r['family']} h={r['h_m']:g} f={r['f']:g} a={r['a_m']:g} R={r['radius_m']:g}"
+
+
 def _onset_verdicts(rows: list[dict]) -> list[dict]:
+    """Per ramp and engine: eq. (8) and the determinate limit against the sliding onset (tolerance:
+    the ramp's resolution plus the detector's threshold spread on this run), whether the sliding
+    mode is the one the limit's binding constraint predicts, and on the lift-off family eq. (5),
+    5-ext on the inner wheel's trusted load and eqs. (13), 13-ext against its extrapolated lift-off."""
     out = []
     for r in rows:
-        obs = r["mujoco_onset_VOmega"]
-        where = (f"{r['family']} h={r['h_m']:g} f={r['f']:g} a={r['a_m']:g} R={r['radius_m']:g}")
-        slip_obs = r["first_slip_VOmega"]
-        for eqn, pred in (("8", r["eq8_slip_VOmega"]), ("8-ext", r["ext_slip_VOmega"])):
-            q = boundaries.ratio(pred, slip_obs)
-            if q is not None:
-                out.append(_verdict(eqn, where, "onset_ratio", q, ONSET_RATIO_TOL, "1", abs(q - 1) <= ONSET_RATIO_TOL))
-        # lift-off: MuJoCo's trusted inner-wheel load extrapolated to zero (its raw contact loss
-        # comes after the wheel starts to slide, when its normal force is not physical)
-        lift_obs = r["liftoff_extrapolated_VOmega"]
-        if r["family"] == "liftoff":
+        where = ramp_label(r)
+        for engine, e in r["engines"].items():
+            obs = e["sliding_onset_VOmega"] if e["sliding_onset_kind"] != "liftoff" else None
+            if obs is not None:
+                tol = r["onset_resolution"] + (e["sliding_onset_threshold_spread"] or 0.0)
+                for eqn, pred in (("8", r["eq8_slip_VOmega"]), ("turn-limit", r["limit_VOmega"])):
+                    q = boundaries.ratio(pred, obs)
+                    if q is not None:
+                        out.append(_verdict(eqn, where, "onset_ratio", q, tol, "1", abs(q - 1) <= tol, engine))
+            match = boundaries.binding_matches(r, e)
+            if match is not None:
+                out.append(_verdict("turn-limit", where, "binding_matches", float(match), 0.0, "1", match, engine))
+            if r["family"] != "liftoff":
+                continue
             for eqn, key in (("5", "inner_N_err_eq5_over_Ns"), ("5-ext", "inner_N_err_ext_over_Ns")):
-                if r[key] is not None:
-                    out.append(_verdict(eqn, where, "inner_N_max_over_Ns", r[key], EQ5_MAX_TOL, "1"))
-        if r["family"] == "liftoff" and lift_obs:
+                if e[key] is not None:
+                    out.append(_verdict(eqn, where, "inner_N_max_over_Ns", e[key], EQ5_MAX_TOL, "1", engine=engine))
+            lift_obs = e["liftoff_extrapolated_VOmega"]
             for eqn, pred in (("13", r["eq13_liftoff_VOmega"]), ("13-ext", r["ext_liftoff_VOmega"])):
                 q = boundaries.ratio(pred, lift_obs)
                 if q is not None:
                     out.append(_verdict(eqn, where, "onset_ratio", q, ONSET_RATIO_TOL, "1",
-                                        abs(q - 1) <= ONSET_RATIO_TOL))
-        if obs is not None:
-            same = r["mujoco_onset_kind"] == r["extended_onset_kind"]
-            out.append(_verdict("8-ext", where, "first_onset_kind_matches", float(same), 0.0, "1", same))
+                                        abs(q - 1) <= ONSET_RATIO_TOL, engine))
     return out

@@ -22,17 +22,18 @@ SWEEPS = ("delta-sweep", "boundary-map", "liftoff")
 
 
 def _analytic_prediction(point: dict) -> dict:
-    """The reduced model's side of a ramp: its closed-form onsets (no simulation needed)."""
+    """The reduced model's side of a ramp: its closed-form onsets and the determinate limit (no
+    simulation needed)."""
     p = Params().replace(**point["params"])
-    _, pred = runners.ramp_for(p, point["radius"])
-    return {"family": point["family"], "h_m": p.h, "f": p.f, "a_m": p.a, "radius_m": point["radius"],
-            "eq8_slip_VOmega": pred["eq8_slip"], "eq13_liftoff_VOmega": pred["eq13_liftoff"],
-            "ext_slip_VOmega": pred["ext_slip"], "ext_slip_kind": pred["ext_slip_kind"],
-            "ext_slip_wheel": pred["ext_slip_wheel"], "ext_liftoff_VOmega": pred["ext_liftoff"]}
+    return {"family": point["family"], **boundaries.predictions(p, point["radius"])}
 
 
 def _boundary_row(point: dict) -> dict:
-    return boundaries.evaluate(point)["row"]
+    """One engine's ramp as a flat row: the predictions and the engine's entry (keys prefixed with
+    the engine's name, as in the study's ``tables/boundaries``)."""
+    out = boundaries.evaluate(point)
+    return {**out["row"], **{f"{out['engine']}_{k}": v for k, v in out["entry"].items()
+                             if not isinstance(v, dict | list)}}
 
 
 def run_sweep(name: str, model: str, out_dir, quick: bool = False, jobs: int = 1) -> pd.DataFrame:
@@ -49,8 +50,9 @@ def run_sweep(name: str, model: str, out_dir, quick: bool = False, jobs: int = 1
         fn = delta_sweep.point
     elif name in ("boundary-map", "liftoff"):
         family = "boundary" if name == "boundary-map" else "liftoff"
-        points = [pt for pt in boundaries.points(quick, p.r) if pt["family"] == family]
-        fn = _boundary_row if model == "mujoco" else _analytic_prediction
+        engines = (model,) if model in boundaries.ENGINES else ("mujoco",)
+        points = [pt for pt in boundaries.points(quick, p.r, engines) if pt["family"] == family]
+        fn = _boundary_row if model in boundaries.ENGINES else _analytic_prediction
     else:
         raise UserError(f"unknown sweep {name!r}; known: {', '.join(SWEEPS)}")
     outcomes = run_points(fn, points, jobs, name, cost=point_cost)

@@ -35,11 +35,15 @@ SHARED_COLUMNS = (
 
 @dataclass(frozen=True)
 class Event:
-    """Something that happened at one instant: a mode switch, an onset, the end of a run."""
+    """Something that happened at one instant: a mode switch, an onset, the end of a run.
+
+    ``detail`` is for people; ``data`` holds the event's structured fields (for onsets: wheel,
+    kind, criterion, slip speed, utilisation; `diffdrive.onsets`), the only part code reads."""
 
     t_s: float
     kind: str
     detail: str = ""
+    data: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -87,7 +91,7 @@ class RunResult:
         return json_ready({c: v[-1] for c, v in self.columns.items()})
 
     def summary(self) -> dict:
-        return {
+        return json_ready({
             "scenario": self.scenario,
             "model": self.model,
             "params": json_ready(self.params.to_dict()),
@@ -95,7 +99,7 @@ class RunResult:
             "events": [asdict(e) for e in self.events],
             "versions": versions(),
             **self.extra,
-        }
+        })
 
     @classmethod
     def read(cls, folder: str | Path) -> RunResult:

@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 from numba import boolean, float64, njit, types
 
-from diffdrive import controller, sensor
+from diffdrive import controller, onsets, sensor
 from diffdrive.errors import UserError
 from diffdrive.params import Params
 from diffdrive.path import TABLES, Path
@@ -40,7 +40,8 @@ VoltageFn = Callable[[Params, float], tuple[float, float]]
 EXTRA_COLUMNS = (
     "Ncaster_N", "Fx1_N", "Fy1_N", "Fx2_N", "Fy2_N", "util1", "util2",
     "vslip_long1_m_s", "vslip_lat1_m_s", "vslip_long2_m_s", "vslip_lat2_m_s",
-    "roll_rad", "pitch_rad", "lifted1", "lifted2", "slip1", "slip2", "z_A_m", "ay_C1_m_s2",
+    "roll_rad", "pitch_rad", "lifted1", "lifted2", "saturated1", "saturated2", "sliding1", "sliding2",
+    "z_A_m", "ay_C1_m_s2",
     "Mroll1_Nm", "Mroll2_Nm", "ncontact1", "ncontact2", "line_lost",
 )
 
@@ -430,6 +431,7 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     wall = _time.perf_counter() - wall_settled
     extra = {
         "mujoco_settings": s.to_dict(),
+        "onset_settings": onsets.DEFAULT.to_dict(),
         "mujoco": {
             "timestep_s": s.timestep, "steps_per_control_tick": sim.nstep, "control_rate_hz": p.control_rate,
             "log_rate_hz": p.control_rate / every, "steps": sim.steps, "wall_s": wall,
@@ -440,7 +442,8 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     if not record:
         return RunResult(name, "mujoco", p, {"t_s": np.array([sim.t])}, [Event(sim.t, "end", end_detail)], extra)
     raw = buf[:nrow]
-    columns, events = _columns(p, sim, path, raw, readings, voltages is None)
+    columns, events, found = _columns(p, sim, path, raw, readings, voltages is None)
+    extra["creep_compliance"] = found.creep  # m/s per N, the sliding threshold's reference
     events.append(Event(float(columns["t_s"][-1]), "end", end_detail))
     events.sort(key=lambda e: e.t_s)
     return RunResult(name, "mujoco", p, columns, events, extra)
@@ -481,7 +484,7 @@ def run_scenario(p: Params, scenario: Scenario, duration_s: float | None = None,
 
 # ---- turning raw rows into columns and events ------------------------------------------------
 def _columns(p: Params, sim: Simulation, path: Path, raw: np.ndarray, readings, closed_loop: bool):
-    m, s, ix = sim.m, sim.s, sim.ix
+    m, ix = sim.m, sim.ix
     nq, nv, na, nu = m.nq, m.nv, m.na, m.nu
     t = raw[:, 0]
     qpos = raw[:, 1:1 + nq]
@@ -553,35 +556,9 @@ def _columns(p: Params, sim: Simulation, path: Path, raw: np.ndarray, readings, 
     cols["vslip_long1_m_s"], cols["vslip_lat1_m_s"] = vlong[0], vlat[0]
     cols["vslip_long2_m_s"], cols["vslip_lat2_m_s"] = vlong[1], vlat[1]
     cols["roll_rad"], cols["pitch_rad"] = roll, pitch
-    events: list[Event] = []
-    wheel_txt = ("wheel 1 (right)", "wheel 2 (left)")
-    for k in range(2):
-        lifted, ons, offs = _debounce(t, N[k] < s.lift_off_frac * p.Ns, N[k] > s.lift_on_frac * p.Ns,
-                                      s.lift_min_s)
-        cols[f"lifted{k + 1}"] = lifted.astype(float)
-        events += [Event(float(x), "liftoff", f"{wheel_txt[k]}: N < {s.lift_off_frac * p.Ns:.3g} N") for x in ons]
-        events += [Event(float(x), "touchdown", f"{wheel_txt[k]}: N > {s.lift_on_frac * p.Ns:.3g} N") for x in offs]
-        # slip: the contact force is on the friction cone's boundary (utilisation 1: MuJoCo's
-        # elliptic cone saturates exactly when the contact slides) or the contact point moves
-        # faster than soft-contact creep can explain; the direction is the larger slip component
-        speed = np.hypot(vlong[k], vlat[k])
-        u = np.nan_to_num(util[k])
-        on = ((u >= s.slip_util) | (speed > s.slip_on_m_s)) & ~lifted
-        off = ((u < s.slip_util - 0.01) & (speed < s.slip_off_m_s)) | lifted
-        state, ons, _ = _debounce(t, on, off, s.slip_min_s)
-        cols[f"slip{k + 1}"] = state.astype(float)
-        for x in ons:
-            i0 = int(np.searchsorted(t, x))
-            i1 = max(i0 + 1, int(np.searchsorted(t, x + s.slip_min_s)) + 1)
-            lat, lon = np.abs(vlat[k][i0:i1]).mean(), np.abs(vlong[k][i0:i1]).mean()
-            if max(lat, lon) > s.slip_on_m_s:  # clearly sliding: the way it slides
-                direction = "lateral" if lat >= lon else "longitudinal"
-            else:  # at the cone's edge but still creeping: the force component that saturates it
-                direction = ("lateral" if np.abs(Fy[k][i0:i1]).mean() >= np.abs(Fx[k][i0:i1]).mean()
-                             else "longitudinal")
-            events.append(Event(float(x), "slip_onset",
-                                f"{direction}, {wheel_txt[k]}: utilisation {u[i0]:.3f}, slip speed "
-                                f"{lon:.3g} m/s longitudinal, {lat:.3g} m/s lateral"))
+    found = onsets.detect(p, cols)  # lift-off, saturation, sliding: the shared definitions
+    cols.update(found.states)
+    events = list(found.events)
     cols["ncontact1"], cols["ncontact2"] = contact(0)[0], contact(1)[0]  # MuJoCo contacts per wheel
     cols["z_A_m"] = qpos[:, 2]
     # lateral (y1) acceleration of C1, horizontal body frame
@@ -592,28 +569,5 @@ def _columns(p: Params, sim: Simulation, path: Path, raw: np.ndarray, readings, 
     cols["line_lost"] = lost.astype(float)
     for i in np.flatnonzero(lost & ~np.concatenate(([False], lost[:-1]))):
         events.append(Event(float(t[i]), "line_lost", f"|Delta_raw| > sensor half-width {p.sensor_halfwidth:g} m"))
-    return cols, events
+    return cols, events, found
 
-
-def _debounce(t: np.ndarray, on: np.ndarray, off: np.ndarray, min_s: float):
-    """A two-threshold state with minimum duration: it switches on when `on` has held for `min_s`
-    (the event time is when it started to hold) and off when `off` has held for `min_s`.
-    Returns (state, on_times, off_times)."""
-    state = np.zeros(len(t), bool)
-    ons, offs = [], []
-    cur = False
-    since = None
-    for i in range(len(t)):
-        want = off[i] if cur else on[i]
-        if want:
-            if since is None:
-                since = i
-            if t[i] - t[since] >= min_s - 1e-12:
-                cur = not cur
-                state[since:i + 1] = cur
-                (ons if cur else offs).append(t[since])
-                since = None
-        else:
-            since = None
-        state[i] = cur
-    return state, ons, offs

@@ -1,7 +1,9 @@
 """Solver and modelling settings of the MuJoCo reference model (one small frozen object).
 
-The defaults are the ones chosen by the convergence study (``python -m mujoco_model.convergence``,
-results in ``docs/mujoco_convergence.md``); the reasons are in ``docs/mujoco_model.md``.
+The onset thresholds (slip, lift-off) are not here: they are the same for every engine
+(``diffdrive.onsets.OnsetSettings``). The defaults are the ones chosen by the convergence study
+(``python -m mujoco_model.convergence``, results in ``docs/mujoco_convergence.md``); the reasons
+are in ``docs/mujoco_model.md``.
 """
 
 from __future__ import annotations
@@ -43,14 +45,6 @@ class MujocoSettings:
                             floor on the wheel, as a normal force shifted by delta) or "chassis"
                             (a bearing-like internal torque between chassis and wheel)
     settle_s (s)            settling time before t = 0 (robot placed, soft contacts find equilibrium)
-    lift_off_frac           a wheel is lifted when N_k < lift_off_frac * Ns ...
-    lift_on_frac            ... and touches down again when N_k > lift_on_frac * Ns (hysteresis)
-    lift_min_s (s)          a lift-off/touchdown must persist this long to count (no one-step events)
-    slip_util               slip when a wheel's friction utilisation reaches this (on the cone) ...
-    slip_on_m_s (m/s)       ... or its contact point's slip speed exceeds this ...
-    slip_off_m_s (m/s)      ... and ends when the speed falls below this and the utilisation below
-                            slip_util - 0.01 (hysteresis)
-    slip_min_s (s)          a slip state must persist this long to count
     max_speed               exploding-state guard: |qvel| above this (SI) fails the run
     ======================  ==========================================================================
     """
@@ -60,7 +54,10 @@ class MujocoSettings:
     cone: str = "elliptic"
     impratio: float = 10.0
     solref: tuple[float, float] = (0.002, 1.0)
-    solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
+    # dmin 1e-4 over a 0.05 mm width: the contact force rises continuously from zero with penetration.
+    # With dmin 0.95 it jumps to 95 % at first touch while a wheel sits ~1 um deep, and a wheel on
+    # its friction cone drifts out of contact and back every few ms (docs/mujoco_model.md, "chatter")
+    solimp: tuple[float, float, float, float, float] = (0.0001, 0.99, 0.00005, 0.5, 2.0)
     noslip_iterations: int = 0
     iterations: int = 100
     tolerance: float = 1e-10
@@ -70,13 +67,6 @@ class MujocoSettings:
     rolling: str = "frictionloss"
     rolling_reaction: str = "floor"
     settle_s: float = 0.5
-    lift_off_frac: float = 0.01
-    lift_on_frac: float = 0.05
-    lift_min_s: float = 0.005
-    slip_util: float = 0.995
-    slip_on_m_s: float = 0.02
-    slip_off_m_s: float = 0.01
-    slip_min_s: float = 0.01
     max_speed: float = 1e3
 
     def __post_init__(self) -> None:
@@ -85,16 +75,11 @@ class MujocoSettings:
                               ("integrator", INTEGRATORS), ("cone", CONES)):
             if getattr(self, name) not in options:
                 raise UserError(f"mujoco setting {name} = {getattr(self, name)!r}: one of {', '.join(options)}")
-        for name in ("timestep", "impratio", "tolerance", "wheel_width", "caster_radius", "max_speed",
-                     "slip_on_m_s", "slip_off_m_s"):
+        for name in ("timestep", "impratio", "tolerance", "wheel_width", "caster_radius", "max_speed"):
             if not float(getattr(self, name)) > 0:
                 raise UserError(f"mujoco setting {name} = {getattr(self, name)}: must be > 0")
         if self.solref[0] <= 0 or self.solref[1] <= 0:
             raise UserError(f"mujoco setting solref = {self.solref}: both entries must be > 0")
-        if not 0 < self.lift_off_frac < self.lift_on_frac:
-            raise UserError("mujoco settings: need 0 < lift_off_frac < lift_on_frac")
-        if not self.slip_off_m_s <= self.slip_on_m_s:
-            raise UserError("mujoco settings: need slip_off_m_s <= slip_on_m_s")
         object.__setattr__(self, "solref", tuple(float(v) for v in self.solref))
         object.__setattr__(self, "solimp", tuple(float(v) for v in self.solimp))
 

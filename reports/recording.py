@@ -38,6 +38,7 @@ _ID_NAMESPACE = uuid.uuid5(uuid.NAMESPACE_URL, "https://github.com/diffdrive-val
 
 MODEL_COLORS = {
     "mujoco": (230, 120, 20),
+    "drake": (200, 40, 60),
     "analytic": (30, 100, 220),
     "analytic-consistent": (30, 160, 80),
 }
@@ -79,9 +80,8 @@ EQ5_SIGNALS = (
 )
 EQ5_COLUMNS = ("t_s", "Omegadot_rad_s2", "N1_eq5_N", "N2_eq5_N", "N1_ext_N", "N2_ext_N")
 
-WARN_KINDS = ("slip_onset", "liftoff", "line_lost")
-ONSET_KINDS = ("slip_onset", "liftoff", "line_lost")
-_WHEEL = re.compile(r"wheel (\d)")
+WARN_KINDS = ("sliding_onset", "saturation", "liftoff", "turn_lost", "slip_onset", "line_lost")
+ONSET_KINDS = ("sliding_onset", "liftoff", "slip_onset", "line_lost")
 
 # signals of a ramp: entity (under /ramps/rampNN/) -> (column, label)
 RAMP_SIGNALS = (
@@ -94,11 +94,14 @@ RAMP_SIGNALS = (
 PREDICTIONS = (
     ("eq8_slip", "eq8_slip_VOmega", "eq. 8 slip"),
     ("eq13_liftoff", "eq13_liftoff_VOmega", "eq. 13 lift-off"),
-    ("ext_slip", "ext_slip_VOmega", "8-ext slip"),
+    ("limit", "limit_VOmega", "determinate turn limit"),
+    ("equal_split", "equal_split_VOmega", "first saturation, equal split (solver-dependent)"),
+    ("proportional_split", "proportional_split_VOmega", "first saturation, proportional split (solver-dependent)"),
     ("ext_liftoff", "ext_liftoff_VOmega", "13-ext lift-off"),
 )
-PREDICTION_COLORS = {"eq8_slip": (40, 40, 40), "eq13_liftoff": (120, 120, 120),
-                     "ext_slip": (170, 40, 170), "ext_liftoff": (220, 120, 220)}
+PREDICTION_COLORS = {"eq8_slip": (40, 40, 40), "eq13_liftoff": (120, 120, 120), "limit": (20, 160, 200),
+                     "equal_split": (170, 40, 170), "proportional_split": (200, 110, 200),
+                     "ext_liftoff": (220, 120, 220)}
 
 
 # --------------------------------------------------------------------------------------------- api
@@ -176,12 +179,17 @@ def record_boundary_map(study_dir, out_file, summary: dict | None = None) -> Pat
     onsets = _read_onsets(study / "tables" / "onsets.csv")
     ramps = []
     for i, row in enumerate(rows):
-        name = _ramp_name(row, i)
-        file = study / row.get("series_file", f"ramps/{name}.parquet")
-        series = _read_table(file, pd.read_parquet, ("t_s", "x_m", "y_m", "psi_rad", "V_m_s", "Omega_rad_s", "N1_N",
-                                                     "N2_N"), what="ramp series ")
-        ramp_onsets = onsets[onsets["ramp"] == i] if onsets is not None else None
-        ramps.append((name, row, series, ramp_onsets))
+        for engine, entry in (row.get("engines") or {}).items():
+            flat = {k: v for k, v in row.items() if k != "engines"}
+            flat.update({f"{engine}_{k}": v for k, v in entry.items() if not isinstance(v, dict | list)})
+            flat.update(engine=engine, series_file=entry.get("series_file", f"ramps/ramp{i:02d}_{engine}.parquet"))
+            name = _ramp_name(flat, i)
+            series = _read_table(study / flat["series_file"], pd.read_parquet,
+                                 ("t_s", "x_m", "y_m", "psi_rad", "V_m_s", "Omega_rad_s", "N1_N", "N2_N"),
+                                 what="ramp series ")
+            ramp_onsets = (onsets[(onsets["ramp"] == i) & (onsets["engine"] == engine)]
+                           if onsets is not None else None)
+            ramps.append((name, flat, series, ramp_onsets))
     out = Path(out_file)
     rec, tmp = _open(out, "boundary-map", f"boundary map ({summary.get('mode', 'study')} study, {len(ramps)} ramps)",
                      _boundary_blueprint(ramps))
@@ -261,7 +269,7 @@ def _read_eq5(file: Path) -> pd.DataFrame | None:
 def _read_onsets(file: Path) -> pd.DataFrame | None:
     if not file.exists():
         return None
-    return _read_table(file, pd.read_csv, ("ramp", "t_s", "kind"), empty_is_none=True)
+    return _read_table(file, pd.read_csv, ("ramp", "engine", "t_s", "event"), empty_is_none=True)
 
 
 def _scenario_path(name: str):
@@ -400,8 +408,8 @@ def _onset_markers(rec, entity: str, columns: dict, p: Params, events: Iterable[
         if e.kind not in ONSET_KINDS:
             continue
         x, y, psi = (float(np.interp(e.t_s, t, np.asarray(columns[c], float))) for c in ("x_m", "y_m", "psi_rad"))
-        m = _WHEEL.search(e.detail)
-        off = 0.0 if not m else (-p.l if m.group(1) == "1" else p.l)
+        wheel = e.data.get("wheel")
+        off = 0.0 if wheel not in (1, 2) else (-p.l if wheel == 1 else p.l)
         pos.append([x - off * math.sin(psi), y + off * math.cos(psi), 0.02])
         labels.append(f"{e.kind} {e.detail} t={e.t_s:.3f}s".strip())
     if pos:
@@ -591,7 +599,8 @@ def _log_ramp(rec, name: str, row: dict, series: pd.DataFrame, onsets: pd.DataFr
 
     from diffdrive.path import Path as RefPath
 
-    color = MODEL_COLORS["mujoco"]
+    engine = row.get("engine", "mujoco")
+    color = MODEL_COLORS.get(engine, MODEL_COLORS["mujoco"])
     base, world = f"/ramps/{name}", f"/ramps/{name}/world"
     cols = {c: series[c].to_numpy() for c in series.columns}
     p = _ramp_params(row)
@@ -605,15 +614,16 @@ def _log_ramp(rec, name: str, row: dict, series: pd.DataFrame, onsets: pd.DataFr
     circle = (RefPath.from_pieces((0.0, 0.0, 0.0), [("arc", radius, 1.9 * math.pi)])
               if radius is not None and radius > 0 else None)
     _log_floor_and_path(rec, world, np.column_stack([cols["x_m"], cols["y_m"]]), circle)
-    _log_robot(rec, f"{world}/mujoco", cols, p, color, label=name)
+    _log_robot(rec, f"{world}/{engine}", cols, p, color, label=name)
     rec.log(f"{world}/label", rr.Points3D([[0.0, -0.5, 0.05]], radii=[0.001], labels=[label]), static=True)
     # signals
     for entity, column, lab in RAMP_SIGNALS:
         if column in cols:
             shade = 0.45 if entity.endswith("2") else 0.0
             _scalars(rec, f"{base}/{entity}", t, cols[column], f"{name} {lab}", _shade(color, shade))
-    _scalars(rec, f"{base}/VOmega/measured", t, vomega, f"{name} V|Omega| (MuJoCo)", color)
-    texts = _ramp_predictions(rec, base, t, vomega, cols, row) + _ramp_observed(rec, world, t, cols, p, onsets)
+    _scalars(rec, f"{base}/VOmega/measured", t, vomega, f"{name} V|Omega| ({engine})", color)
+    texts = (_ramp_predictions(rec, base, t, vomega, cols, row)
+             + _ramp_observed(rec, world, t, cols, p, onsets, color))
     texts.sort(key=lambda x: x[0])
     rec.send_columns(f"{base}/events", indexes=_times([x[0] for x in texts]), columns=rr.TextLog.columns(
         text=[x[1] for x in texts], level=[x[2] for x in texts]))
@@ -648,9 +658,9 @@ def _ramp_predictions(rec, base: str, t, vomega, cols: dict, row: dict) -> list[
     return texts
 
 
-def _ramp_observed(rec, world: str, t, cols: dict, p: Params, onsets) -> list[tuple[float, str, str]]:
-    """MuJoCo's observed onsets (``tables/onsets.csv``): a log entry each, a marker at the wheel of
-    the first one of each kind and wheel."""
+def _ramp_observed(rec, world: str, t, cols: dict, p: Params, onsets, color) -> list[tuple[float, str, str]]:
+    """The engine's observed onsets (``tables/onsets.csv``): a log entry each, a marker at the wheel
+    of the first one of each event and wheel."""
     import rerun as rr
 
     if onsets is None:
@@ -659,19 +669,21 @@ def _ramp_observed(rec, world: str, t, cols: dict, p: Params, onsets) -> list[tu
     for o in onsets.sort_values("t_s", kind="stable").to_dict("records"):
         wheel = o.get("wheel")
         wheel = None if wheel is None or (isinstance(wheel, float) and math.isnan(wheel)) else int(wheel)
-        what = f"{o['kind']}" + (f" wheel {wheel}" if wheel else "")
+        kind = o.get("kind")
+        kind = "" if kind is None or (isinstance(kind, float) and math.isnan(kind)) else f" ({kind})"
+        what = f"{o['event']}{kind}" + (f" wheel {wheel}" if wheel else "")
         vq = _finite(o.get("VOmega_m_s2"))
         texts.append((float(o["t_s"]), f"observed {what}" + (f" at V|Omega| = {vq:.4g} m/s^2" if vq is not None
                                                               else ""), "WARN"))
-        if (o["kind"], wheel) in seen:
+        if (o["event"], wheel) in seen:
             continue
-        seen.add((o["kind"], wheel))
+        seen.add((o["event"], wheel))
         x, y, psi = (float(np.interp(o["t_s"], t, np.asarray(cols[c], float))) for c in ("x_m", "y_m", "psi_rad"))
         off = 0.0 if wheel is None else (-p.l if wheel == 1 else p.l)
         pos.append([x - off * math.sin(psi), y + off * math.cos(psi), 0.02])
         labels.append(f"first {what}")
     if pos:
-        rec.log(f"{world}/onsets", rr.Points3D(pos, radii=[0.035], colors=[_shade(MODEL_COLORS["mujoco"], -0.5)],
+        rec.log(f"{world}/onsets", rr.Points3D(pos, radii=[0.035], colors=[_shade(color, -0.5)],
                                                labels=labels), static=True)
     return texts
 
@@ -693,7 +705,7 @@ def _boundary_blueprint(ramps):
     import rerun.blueprint as rrb
 
     tabs = [rrb.Horizontal(
-        rrb.Spatial3DView(name="ramps (MuJoCo)", origin="/ramps"),
+        rrb.Spatial3DView(name="ramps", origin="/ramps"),
         rrb.TextLogView(name="onsets, all ramps", origin="/ramps"),
         column_shares=[3, 2], name="overview")]
     for name, row, _series, _onsets in ramps:

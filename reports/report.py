@@ -30,8 +30,8 @@ from diffdrive.scenarios import get  # noqa: E402
 MODEL_STYLE = {"mujoco": ("MuJoCo contact model", "k", "-"),
                "analytic": ("reduced model, eq. (3) as printed", "tab:blue", "--"),
                "analytic-consistent": ("reduced model, consistent eq. (3)", "tab:orange", ":")}
-KIND_MARKER = {"lateral_slip": ("o", "lateral slip"), "longitudinal_slip": ("s", "longitudinal slip"),
-               "liftoff": ("^", "lift-off")}
+KIND_MARKER = {"longitudinal": "s", "lateral": "o", "combined": "D", "liftoff": "^"}
+ENGINE_STYLE = {"mujoco": ("MuJoCo", False), "drake": ("Drake", True)}  # label, filled markers
 README_BEGIN, README_END = "<!-- report:begin -->", "<!-- report:end -->"
 
 
@@ -198,37 +198,67 @@ def fig_delta(tables, out: Path) -> Path | None:
     return _save(fig, out / "fig5_delta_sweep.png")
 
 
+def _engines(b: pd.DataFrame) -> list[str]:
+    """The engines that have columns in a flat boundaries table, in ENGINE_STYLE order."""
+    return [e for e in ENGINE_STYLE if f"{e}_sliding_onset_VOmega" in b.columns]
+
+
 def fig_boundaries(tables, out: Path) -> Path | None:
+    """Fig. 6, one panel per friction coefficient: the paper's eq. (8) and eq. (13) boundaries, the
+    determinate turn limit, the solver-dependent first-saturation band, and each engine's sliding
+    onsets (marker shape: kind; filled: engine)."""
     b = tables["boundaries"]
     if b.empty:
         return None
     fam = b[b["family"] == "boundary"]
-    fig, ax = plt.subplots(figsize=(8, 6))
+    fs = sorted(fam["f"].unique())
+    fig, axes = plt.subplots(1, len(fs), figsize=(6.2 * len(fs), 5.6), squeeze=False, sharey=True)
     V = np.linspace(0.05, 4.5, 300)
     h_colors = dict(zip(sorted(fam["h_m"].unique()), ("tab:blue", "tab:green", "tab:red"), strict=False))
-    for h, g in fam.groupby("h_m"):
-        q13 = g["eq13_liftoff_VOmega"].iloc[0]
-        ax.plot(V, q13 / V, color=h_colors[h], lw=2, label=f"eq. (13) lift-off, h = {h:g} m")
-    for (f, g), dash in zip(fam.groupby("f"), ("--", "-.", (0, (5, 1))), strict=False):
-        ax.plot(V, g["eq8_slip_VOmega"].iloc[0] / V, color="k", ls=dash, lw=1, label=f"eq. (8) slip, f = {f:g}")
     ext = tables["extended_curves"]
-    if not ext.empty:
-        e = ext[(ext["criterion"] == "ext_slip") & (ext["a_m"] == fam["a_m"].iloc[0])]
-        for (h, f), g in e.groupby(["h_m", "f"]):
-            ax.plot(g["V_m_s"], g["Omega_rad_s"], color=h_colors.get(h, "0.5"), ls=":", lw=1.5,
-                    label=f"8-ext slip (ours), h = {h:g} m, f = {f:g}")
-    for kind, (marker, name) in KIND_MARKER.items():
-        sel = fam[fam["mujoco_onset_kind"] == kind]
-        if len(sel):
-            Vo = np.sqrt(sel["mujoco_onset_VOmega"] * sel["mujoco_onset_radius_m"])
-            ax.scatter(Vo, Vo / sel["mujoco_onset_radius_m"], marker=marker, s=50, facecolor="none",
-                       edgecolor=[h_colors[h] for h in sel["h_m"]], label=f"MuJoCo first onset: {name}", zorder=5)
-    ax.set_xlim(0, 4.5)
-    ax.set_ylim(0, 6)
-    ax.set_xlabel("V (m/s)")
-    ax.set_ylabel("|Omega| (rad/s)")
-    ax.legend(fontsize=6.5, loc="upper right")
-    return _save(fig, out / "fig6_boundaries.png")
+    a0 = fam["a_m"].iloc[0]
+    for ax, f in zip(axes[0], fs, strict=True):
+        g = fam[fam["f"] == f]
+        ax.plot(V, g["eq8_slip_VOmega"].iloc[0] / V, color="k", ls="--", lw=1.2, label="eq. (8) slip")
+        for h, gh in g.groupby("h_m"):
+            c = h_colors[h]
+            ax.plot(V, gh["eq13_liftoff_VOmega"].iloc[0] / V, color=c, lw=0.8, ls="-.",
+                    label=f"eq. (13) lift-off, h = {h:g} m")
+            if ext.empty:
+                continue
+            e = ext[(ext["h_m"] == h) & (ext["f"] == f) & (ext["a_m"] == a0)]
+            lim = e[e["criterion"] == "limit"].sort_values("radius_m")
+            ax.plot(lim["V_m_s"], lim["Omega_rad_s"], color=c, lw=2, label=f"determinate limit, h = {h:g} m")
+            lo = e[e["criterion"] == "equal_split"].sort_values("radius_m")
+            hi = e[e["criterion"] == "proportional_split"].sort_values("radius_m")
+            if len(lo) and len(hi):
+                ax.fill(np.concatenate([lo["V_m_s"], hi["V_m_s"][::-1]]),
+                        np.concatenate([lo["Omega_rad_s"], hi["Omega_rad_s"][::-1]]), color=c, alpha=0.15, lw=0,
+                        label=f"first saturation band (solver-dependent), h = {h:g} m")
+        for engine in _engines(g):
+            label, filled = ENGINE_STYLE[engine]
+            for kind, marker in KIND_MARKER.items():
+                sel = g[g[f"{engine}_sliding_onset_kind"] == kind]
+                if not len(sel):
+                    continue
+                R = sel[f"{engine}_sliding_onset_radius_m"].fillna(sel["radius_m"])
+                Vo = np.sqrt(sel[f"{engine}_sliding_onset_VOmega"] * R)
+                colors = [h_colors[h] for h in sel["h_m"]]
+                ax.scatter(Vo, Vo / R, marker=marker, s=55 if filled else 80, zorder=5, linewidths=1.3,
+                           facecolor=colors if filled else "none", edgecolor=colors,
+                           label=f"{label} sliding onset: {kind}")
+        ax.set_xlim(0, 4.5)
+        ax.set_ylim(0, 6)
+        ax.set_title(f"f = {f:g}, a = {a0:g} m", fontsize=10)
+        ax.set_xlabel("V (m/s)")
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_ylabel("|Omega| (rad/s)")
+    handles, labels = axes[0, -1].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=7, loc="lower center", ncol=3, frameon=False, bbox_to_anchor=(0.5, -0.02))
+    fig.tight_layout(rect=(0, 0.16, 1, 1))
+    fig.savefig(out / "fig6_boundaries.png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return out / "fig6_boundaries.png"
 
 
 def fig_eq5(study: Path, out: Path) -> Path | None:
@@ -323,22 +353,33 @@ def build_report(study: Path, readme: Path | None = None) -> dict:
                 + ", ".join(f"{MODEL_STYLE[m][0]} {v:.2f} mm" for m, v in at0.items()) + ".")
     if not tables["delta_sweep"].empty:
         doc.table(tables["delta_sweep"])
-    doc.h(2, "Fig. 6: slip and lift-off boundaries")
-    if figs["fig6"]:
-        doc.fig(figs["fig6"], "Fig. 6 reproduced in the (V, |Omega|) plane: eq. (13) lift-off boundaries for "
-                "several h (solid), eq. (8) slip boundaries (dashed), our 8-ext slip criterion (dotted) and "
-                "MuJoCo's first observed onset on each quasi-static ramp (markers, coloured by h). MuJoCo slips "
-                "well inside eq. (8)'s region, on 8-ext's curve.")
+    doc.h(2, "Fig. 6: sliding and lift-off boundaries")
     b = tables["boundaries"]
+    if figs["fig6"]:
+        doc.fig(figs["fig6"], "Fig. 6 in the (V, |Omega|) plane, one panel per friction coefficient: eq. (8)'s slip "
+                "boundary (dashed), eq. (13)'s lift-off boundaries (dash-dotted), the determinate turn limit (thick), "
+                "the band between the equal-split and the load-proportional-split first saturation (shaded: "
+                "solver-dependent, not a verdict), and each engine's sliding onset on every quasi-static ramp "
+                "(marker shape: the direction of the sliding velocity; colour: h).")
     if not b.empty:
-        cols = ["family", "h_m", "f", "a_m", "radius_m", "eq8_slip_VOmega", "eq13_liftoff_VOmega",
-                "mujoco_onset_VOmega", "mujoco_onset_kind", "mujoco_onset_wheel", "extended_onset_VOmega",
-                "extended_onset_kind", "liftoff_extrapolated_VOmega", "ext_liftoff_VOmega"]
-        doc.table(b[[c for c in cols if c in b.columns]])
-        doc.p("V|Omega| in m/s^2. Wheel 2 is the left (inner) wheel of these left turns. For the lift-off family "
-              "MuJoCo's trusted inner-wheel load (before the wheel starts sliding along its rolling direction, "
-              "when MuJoCo's normal force of a sliding contact is no longer physical) is extrapolated to zero "
-              "(`liftoff_extrapolated_VOmega`).")
+        doc.p(_onset_summary(b, v))
+        pred = ["family", "h_m", "f", "a_m", "radius_m", "eq8_slip_VOmega", "limit_VOmega", "limit_binding",
+                "equal_split_VOmega", "proportional_split_VOmega", "eq13_liftoff_VOmega", "ext_liftoff_VOmega",
+                "onset_resolution"]
+        doc.h(3, "Predictions per ramp (V|Omega| in m/s^2)")
+        doc.table(b[[c for c in pred if c in b.columns]])
+        for engine in _engines(b):
+            obs = ["sliding_onset_VOmega", "sliding_onset_kind", "sliding_onset_wheel", "sliding_mode",
+                   "sliding_onset_threshold_spread", "turn_lost_VOmega", "first_saturation_VOmega",
+                   "first_saturation_wheel", "first_saturation_lateral_share", "liftoff_extrapolated_VOmega"]
+            cols = [f"{engine}_{c}" for c in obs if f"{engine}_{c}" in b.columns]
+            doc.h(3, f"Observed by {ENGINE_STYLE[engine][0]} (V|Omega| in m/s^2)")
+            doc.table(b[["family", "h_m", "f", "a_m", "radius_m"] + cols].rename(
+                columns={c: c[len(engine) + 1:] for c in cols}))
+        doc.p("Wheel 2 is the left (inner) wheel of these left turns. The sliding onset is the first sustained slide "
+              "of a contact (slip speed over 10x its rolling creep, diffdrive/onsets.py); first saturation (a wheel "
+              "on its friction circle) depends on how the engine's solver splits the lateral force and is shown "
+              "only for comparison with the band. Each ramp ends 0.3 s after its sliding onset.")
     doc.h(2, "All verdicts")
     if not v.empty:
         doc.table(v)
@@ -366,15 +407,42 @@ def build_report(study: Path, readme: Path | None = None) -> dict:
 
 
 def headline(v: pd.DataFrame) -> pd.DataFrame:
-    """One row per (equation, metric): how many cases pass, and the range of values."""
+    """One row per (equation, metric, engine): how many cases pass, the range of values and of
+    tolerances (onset tolerances are per ramp)."""
     if v.empty:
         return v
     rows = []
-    for (eqn, metric), g in v.groupby(["equation", "metric"], sort=False):
-        rows.append({"equation": eqn, "metric": metric, "cases": len(g), "passed": int(g["passed"].sum()),
-                     "min": g["value"].min(), "max": g["value"].max(), "tolerance": g["tolerance"].iloc[0]})
-    order = {"5": 0, "5-ext": 1, "8": 2, "8-ext": 3, "13": 4, "13-ext": 5}
-    return pd.DataFrame(rows).sort_values("equation", key=lambda s: s.map(order)).reset_index(drop=True)
+    engine = v["engine"] if "engine" in v.columns else pd.Series("mujoco", index=v.index)
+    for (eqn, metric, eng), g in v.assign(engine=engine).groupby(["equation", "metric", "engine"], sort=False):
+        tol = (f"{g['tolerance'].min():.3g}" if g["tolerance"].min() == g["tolerance"].max()
+               else f"{g['tolerance'].min():.3g} to {g['tolerance'].max():.3g}")
+        rows.append({"equation": eqn, "metric": metric, "engine": eng, "cases": len(g),
+                     "passed": int(g["passed"].sum()), "min": g["value"].min(), "max": g["value"].max(),
+                     "tolerance": tol})
+    order = {"5": 0, "5-ext": 1, "8": 2, "turn-limit": 3, "13": 4, "13-ext": 5}
+    return (pd.DataFrame(rows).sort_values(["equation", "engine"], key=lambda s: s.map(order) if s.name == "equation"
+                                           else s, kind="stable").reset_index(drop=True))
+
+
+def _onset_summary(b: pd.DataFrame, v: pd.DataFrame) -> str:
+    """What the ramps show, computed from the verdicts: eq. (8) and the determinate limit against each
+    engine's sliding onset."""
+    out = []
+    for engine in _engines(b):
+        vv = v[(v.get("engine") == engine) & (v["metric"] == "onset_ratio")] if not v.empty else v
+        for eqn, name in (("8", "Eq. (8)"), ("turn-limit", "The determinate turn limit")):
+            g = vv[vv["equation"] == eqn] if not vv.empty else vv
+            if g.empty:
+                continue
+            out.append(f"{name} over {ENGINE_STYLE[engine][0]}'s sliding onset: {g['value'].min():.3f} to "
+                       f"{g['value'].max():.3f} on {len(g)} ramps ({int(g['passed'].sum())} within the ramp's "
+                       "resolution).")
+        m = vv[vv["equation"] == "turn-limit"] if not vv.empty else vv
+        k = v[(v.get("engine") == engine) & (v["metric"] == "binding_matches")] if not v.empty else v
+        if not m.empty and not k.empty:
+            out.append("The sliding mode is the one the limit's binding constraint predicts on "
+                       f"{int(k['passed'].sum())} of {len(k)} ramps.")
+    return " ".join(out)
 
 
 def update_readme(readme: Path, summary: dict, v: pd.DataFrame, fig: Path | None) -> None:

@@ -23,7 +23,7 @@ def test_run_writes_timeseries_and_summary(tmp_path):
     assert {"scenario", "model", "params", "final", "events", "versions"} <= set(summary)
     assert summary["params"]["U0"] == 2.5 and summary["final"]["t_s"] == pytest.approx(0.5)
     assert summary["final"]["V_m_s"] == pytest.approx(df["V_m_s"].iloc[-1])
-    assert all({"t_s", "kind", "detail"} == set(e) for e in summary["events"])
+    assert all({"t_s", "kind", "detail", "data"} == set(e) for e in summary["events"])
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -87,7 +87,7 @@ def test_sweep_scenario_runs_alone(tmp_path):
     out = tmp_path / "lift"
     assert main(["run", "liftoff", "--model", "analytic", "--quick", "--jobs", "1", "--out", str(out)]) == 0
     df = pd.read_parquet(out / "sweep.parquet")
-    assert len(df) == 1 and df["ext_slip_kind"].iloc[0] == "lateral_slip"
+    assert len(df) == 1 and df["limit_binding"].iloc[0] == "inner_traction" and df["limit_wheel"].iloc[0] == 2
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scenario"] == "liftoff" and summary["model"] == "analytic" and not summary["failures"]
     assert main(["run", "liftoff", "--param", "h=0.3", "--out", str(tmp_path / "x")]) == 2

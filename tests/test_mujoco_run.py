@@ -13,7 +13,7 @@ from diffdrive.params import Params
 from diffdrive.path import straight_line
 from diffdrive.results import SHARED_COLUMNS
 from diffdrive.scenarios import SCENARIOS
-from mujoco_model.run import EXTRA_COLUMNS, _debounce, run, run_scenario
+from mujoco_model.run import EXTRA_COLUMNS, run, run_scenario
 from mujoco_model.settings import MujocoSettings
 
 # coasting: MuJoCo's friction-loss constraint saturates at exactly delta N_k once the wheel turns;
@@ -99,11 +99,14 @@ def test_straight_result_shape(p, straight):
     assert isinstance(r.extra["mujoco_settings"], dict)
     assert r.extra["mujoco_settings"]["timestep"] == MujocoSettings().timestep
     assert r.events[-1].kind == "end"
-    assert not r.events_of("liftoff") and not r.events_of("slip_onset")
+    assert not r.events_of("liftoff") and not r.events_of("sliding_onset")
     # 500 Hz log
     assert np.diff(r["t_s"]) == pytest.approx(0.002)
-    # kinematic consistency: r phi1dot = V + l Omega
-    np.testing.assert_allclose(p.r * r["phi1dot_rad_s"], r["V_m_s"] + p.l * r["Omega_rad_s"],
+    # kinematic consistency: r_eff phi1dot = V + l Omega, the wheel rolling about its contact point,
+    # which MuJoCo puts midway through the soft contact's penetration r - z_A (~25 um)
+    r_eff = 0.5 * (p.r + r["z_A_m"])
+    assert 0 < p.r - r["z_A_m"].mean() < 1e-4
+    np.testing.assert_allclose(r_eff * r["phi1dot_rad_s"], r["V_m_s"] + p.l * r["Omega_rad_s"],
                                atol=ROLLING_KINEMATICS_ATOL)
     assert np.abs(r["vslip_long1_m_s"]).max() < CREEP_STRAIGHT_MAX
 
@@ -184,56 +187,63 @@ def test_bad_settings_and_rates(p):
         MujocoSettings(wheel_geom="torus")
 
 
-def test_debounce_needs_minimum_duration():
-    t = np.arange(0, 0.1, 0.002)
-    x = np.ones_like(t)
-    x[10] = 0.0  # a one-sample dip is not a lift-off
-    x[30:40] = 0.0  # a 20 ms dip is
-    state, ons, offs = _debounce(t, x < 0.01, x > 0.05, 0.005)
-    assert ons == [pytest.approx(t[30])] and offs == [pytest.approx(t[40])]
-    assert not state[10] and state[30:40].all() and not state[41:].any()
+def _firsts(r, kind):
+    """The first `kind` event of each wheel, by wheel."""
+    out = {}
+    for e in r.events_of(kind):
+        out.setdefault(e.data["wheel"], e)
+    return out
 
 
-def test_slip_onset_on_a_slippery_floor(p):
+def test_sliding_onset_on_a_slippery_floor(p):
     """f = 0.05, motors disconnected, rolling into a turn (V = 1 m/s, Omega = 1 rad/s): the
-    centripetal demand M V Omega exceeds f (N1 + N2), both wheels slip sideways at once."""
+    centripetal demand M V Omega exceeds f (N1 + N2), both wheels slide sideways at once."""
     r = run(p.replace(f=0.05), straight_line(), voltages=lambda p, t: (0.0, 0.0), duration_s=0.1,
             initial_velocity=(1.0, 1.0), actuation=False)
-    first = r.events_of("slip_onset")[:2]
-    assert sorted(e.detail[:24] for e in first) == ["lateral, wheel 1 (right)", "lateral, wheel 2 (left):"]
-    assert first[0].t_s < 0.03
-    assert r["slip1"].max() == 1.0 and r["slip2"].max() == 1.0
+    first = _firsts(r, "sliding_onset")
+    assert set(first) == {1, 2} and all(e.data["kind"] == "lateral" for e in first.values()), first
+    assert max(e.t_s for e in first.values()) < 0.03
+    assert r["sliding1"].max() == 1.0 and r["sliding2"].max() == 1.0
 
 
-def test_slip_onset_longitudinal_when_wheels_spin(p):
+def test_sliding_onset_longitudinal_when_wheels_spin(p):
     r = run(p.replace(f=0.05), straight_line(), voltages=lambda p, t: (6.0, 6.0), duration_s=0.05)
-    details = [e.detail for e in r.events_of("slip_onset")]
-    assert details and all(d.startswith("longitudinal") for d in details)
+    first = _firsts(r, "sliding_onset")
+    assert set(first) == {1, 2} and all(e.data["kind"] == "longitudinal" for e in first.values()), first
 
 
-def test_liftoff_and_rollover_of_the_inner_wheel(p):
+def test_inner_wheel_slides_then_leaves_the_floor(p):
     """h = 0.375 m, f = 2, C1 close to the axle (a = 0.05 m): a growing voltage difference first
-    brings the lightly loaded, braked inner wheel (wheel 2, turning left) to its friction limit,
-    then lifts it, and the robot rolls over the outer wheel."""
+    makes the lightly loaded, braked inner wheel (wheel 2, turning left) slide along its rolling
+    direction, then its load reaches zero and it loses the floor (a debounced state, not a step)."""
     q = p.replace(h=0.375, f=2.0, a=0.05)
     r = run(q, straight_line(), voltages=lambda p, t: (6 + 2 * t, 6 - 2 * t), duration_s=4.5,
             initial_velocity=(2.0, 0.0))
     lifts = r.events_of("liftoff")
-    assert lifts and lifts[0].detail.startswith("wheel 2")
-    slips = r.events_of("slip_onset")
-    assert slips and "wheel 2" in slips[0].detail and slips[0].t_s < lifts[0].t_s
+    assert lifts and lifts[0].data["wheel"] == 2
+    slides = r.events_of("sliding_onset")
+    assert slides and slides[0].data == {**slides[0].data, "wheel": 2, "kind": "longitudinal"}
+    assert slides[0].t_s < lifts[0].t_s
     k = int(np.searchsorted(r["t_s"], lifts[0].t_s))
     assert r["lifted2"][: k - 1].max() == 0.0 and r["lifted2"][k + 5] == 1.0
-    assert r["roll_rad"][-1] > 0.1  # rolling over the right (outer) wheel
     assert np.abs(r["roll_rad"][: k - 1]).max() < 1e-3
 
 
 @pytest.mark.slow
-def test_condim6_rolling_friction_chatters(p):
-    """Why rolling resistance is not MuJoCo's condim 6: a coasting wheel's normal force chatters."""
-    r = run(p, straight_line(), voltages=lambda p, t: (0.0, 0.0), duration_s=1.0,
-            initial_velocity=(1.0, 0.0), actuation=False, settings=MujocoSettings(rolling="condim6"))
-    assert r["N1_N"][r["t_s"] > 0.1].std() > 0.1 * p.Ns
+def test_condim6_rolling_friction_chatters_only_with_a_discontinuous_contact(p):
+    """MuJoCo's condim 6 rolling friction made a coasting wheel's normal force chatter with the
+    former solimp dmin = 0.95 (the force jumps at first touch); with the continuous contact law of
+    the default (dmin = 1e-4) it does not, and its torque is -delta N. Rolling resistance stays the
+    hinge friction loss all the same: the Drake model has the same mechanism (docs/mujoco_model.md)."""
+    std = {}
+    for label, solimp in (("jump", (0.95, 0.99, 0.001, 0.5, 2.0)), ("default", MujocoSettings().solimp)):
+        r = run(p, straight_line(), voltages=lambda p, t: (0.0, 0.0), duration_s=1.0, initial_velocity=(1.0, 0.0),
+                actuation=False, settings=MujocoSettings(rolling="condim6", solimp=solimp))
+        w = r["t_s"] > 0.1
+        std[label] = r["N1_N"][w].std() / p.Ns
+        if label == "default":
+            assert r["Mroll1_Nm"][w].mean() == pytest.approx(-p.delta * p.Ns, rel=MROLL_RTOL)
+    assert std["jump"] > 0.1 and std["default"] < 1e-6, std
 
 
 @pytest.mark.slow

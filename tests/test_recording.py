@@ -106,18 +106,23 @@ def study(runs, tmp_path_factory):
     m = runs["step-steer"]["mujoco"]
     series = m.to_pandas().iloc[::10].reset_index(drop=True)  # 50 Hz, as the study's ramps
     (root / "ramps").mkdir()
-    series.to_parquet(root / "ramps" / "ramp00.parquet", index=False)
+    series.to_parquet(root / "ramps" / "ramp00_mujoco.parquet", index=False)
     vomega = series["V_m_s"] * series["Omega_rad_s"].abs()
     row = {"family": "boundary", "h_m": 0.075, "f": 0.7, "a_m": 0.15, "radius_m": 1.0,
            "eq8_slip_VOmega": float(vomega.max()) * 0.5,  # reached during the run
            "eq13_liftoff_VOmega": float(vomega.max()) * 10,  # not reached
-           "ext_slip_VOmega": float(vomega.max()) * 0.8, "ext_liftoff_VOmega": None,
-           "mujoco_onset_VOmega": 0.1, "mujoco_onset_kind": "lateral_slip", "series_file": "ramps/ramp00.parquet"}
+           "limit_VOmega": float(vomega.max()) * 0.8, "equal_split_VOmega": float(vomega.max()) * 0.6,
+           "proportional_split_VOmega": float(vomega.max()) * 0.7, "ext_liftoff_VOmega": None,
+           "engines": {"mujoco": {"sliding_onset_VOmega": 0.1, "sliding_onset_kind": "lateral",
+                                  "series_file": "ramps/ramp00_mujoco.parquet"}}}
     (root / "summary.json").write_text(json.dumps({"mode": "quick", "verdicts": [], "boundaries": [row]}))
     (root / "tables").mkdir()
-    pd.DataFrame([{"ramp": 0, "t_s": 1.0, "kind": "lateral_slip", "wheel": 2, "VOmega_m_s2": 0.1, "radius_m": 1.0},
-                  {"ramp": 0, "t_s": 1.5, "kind": "liftoff", "wheel": 1, "VOmega_m_s2": 0.2, "radius_m": 1.0},
-                  {"ramp": 1, "t_s": 1.5, "kind": "liftoff", "wheel": 1, "VOmega_m_s2": 0.2, "radius_m": 1.0}]
+    pd.DataFrame([{"ramp": 0, "engine": "mujoco", "t_s": 1.0, "event": "sliding_onset", "kind": "lateral", "wheel": 2,
+                   "VOmega_m_s2": 0.1, "radius_m": 1.0},
+                  {"ramp": 0, "engine": "mujoco", "t_s": 1.5, "event": "liftoff", "wheel": 1, "VOmega_m_s2": 0.2,
+                   "radius_m": 1.0},
+                  {"ramp": 1, "engine": "mujoco", "t_s": 1.5, "event": "liftoff", "wheel": 1, "VOmega_m_s2": 0.2,
+                   "radius_m": 1.0}]
                  ).to_csv(root / "tables" / "onsets.csv", index=False)
     return root
 
@@ -238,23 +243,24 @@ def test_boundary_map(study, runs):
     record_study(study)
     r = Rrd(study / "recordings" / "boundary-map.rrd")
     assert r.timelines == {TIMELINE} and r.blueprints
-    base = "/ramps/ramp00"
+    base = "/ramps/ramp00_mujoco"
     expected = {f"{base}/{e}" for e in ("util/util1", "util/util2", "N/N1", "N/N2", "VOmega/measured",
-                                        "VOmega/eq8_slip", "VOmega/ext_slip", "events", "info", "world",
+                                        "VOmega/eq8_slip", "VOmega/limit", "events", "info", "world",
                                         "world/floor", "world/path", "world/mujoco/robot", "world/onsets",
                                         "world/predicted_onsets")}
     assert expected <= r.entities, sorted(expected - r.entities)
     assert f"{base}/VOmega/eq13_liftoff" not in r.entities  # 10x beyond the ramp: text only
-    series = pd.read_parquet(study / "ramps" / "ramp00.parquet")
+    series = pd.read_parquet(study / "ramps" / "ramp00_mujoco.parquet")
     t, v = r.scalars(f"{base}/VOmega/measured")
     np.testing.assert_allclose(v, series["V_m_s"] * series["Omega_rad_s"].abs())
     _, util = r.scalars(f"{base}/util/util1")
     np.testing.assert_array_equal(util, series["util1"])
     texts = [x[0] for x in r.values(f"{base}/events", "TextLog:text")]
     levels = [x[0] for x in r.values(f"{base}/events", "TextLog:level")]
-    assert len(texts) == 2 + 4  # the ramp's two observed onsets (not ramp 1's) and four predictions
-    assert levels.count("WARN") == 2 and sum("predicted" in s for s in texts) == 4
-    assert any("not reached" in s for s in texts) and any("8-ext slip" in s and "reached here" in s for s in texts)
+    assert len(texts) == 2 + 6  # the ramp's two observed onsets (not ramp 1's) and six predictions
+    assert levels.count("WARN") == 2 and sum("predicted" in s for s in texts) == 6
+    assert any("not reached" in s for s in texts)
+    assert any("determinate turn limit" in s and "reached here" in s for s in texts)
     # the eq. 8 prediction is logged where the measured V|Omega| first reaches it
     q = json.loads((study / "summary.json").read_text())["boundaries"][0]["eq8_slip_VOmega"]
     t_pred = r.times_s(f"{base}/events", "TextLog:text")[[i for i, s in enumerate(texts) if "eq. 8 slip" in s][0]]
@@ -292,7 +298,7 @@ def test_missing_inputs_are_user_errors(study, tmp_path):
     assert not list(tmp_path.glob("*.rrd"))
     # a boundary row whose series file is missing
     summary = json.loads((study / "summary.json").read_text())
-    summary["boundaries"][0]["series_file"] = "ramps/missing.parquet"
+    summary["boundaries"][0]["engines"]["mujoco"]["series_file"] = "ramps/missing.parquet"
     with pytest.raises(UserError, match="missing.parquet"):
         recording.record_boundary_map(study, tmp_path / "b.rrd", summary)
     assert not (tmp_path / "b.rrd").exists()

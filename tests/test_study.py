@@ -1,9 +1,10 @@
-"""CI agreement checks: the quick study, run once, must keep the two models in agreement.
+"""CI agreement checks: the quick study, run once, must keep the models in agreement.
 
 These fail when an agreement metric of the extended criteria leaves its tolerance (a change in
-either model broke their agreement), or when the boundary ordering (which onset comes first)
-changes. The paper's own criteria (eqs. 5, 8, 13) are reported, not asserted: their failures are
-findings of the study, explained in docs/validation.md.
+either model broke their agreement), when an engine's sliding onset leaves the determinate turn
+limit by more than the ramp's resolution, or when the sliding mode stops being the one the
+limit's binding constraint predicts. The paper's own criteria (eqs. 5, 8, 13) are reported, not
+asserted: their failures are findings of the study, explained in docs/validation.md.
 """
 
 import json
@@ -19,22 +20,31 @@ def _verdicts(summary, equation):
     return [v for v in summary["verdicts"] if v["equation"] == equation]
 
 
+ENGINE_KEYS = {"sliding_onset_VOmega", "sliding_onset_kind", "sliding_onset_wheel", "first_saturation_VOmega",
+               "first_saturation_wheel"}
+
+
 def test_outputs_and_summary_keys(study):
     out, summary = study
     on_disk = json.loads((out / "summary.json").read_text())
     for key in ("verdicts", "boundaries", "gyroscopic", "params", "mujoco_settings", "versions", "command"):
         assert key in on_disk
     for v in on_disk["verdicts"]:
-        assert set(v) == {"equation", "scenario", "metric", "value", "tolerance", "unit", "passed"}
+        assert set(v) == {"equation", "engine", "scenario", "metric", "value", "tolerance", "unit", "passed"}
     for b in on_disk["boundaries"]:
-        assert b["mujoco_onset_kind"] in ("lateral_slip", "longitudinal_slip", "liftoff", "none")
-        assert (out / b["series_file"]).exists()
+        assert {"limit_VOmega", "limit_binding", "equal_split_VOmega", "proportional_split_VOmega"} <= set(b)
+        assert "mujoco" in b["engines"]
+        for entry in b["engines"].values():
+            assert ENGINE_KEYS <= set(entry)
+            assert entry["sliding_onset_kind"] in ("longitudinal", "lateral", "combined", "liftoff", "none")
+            assert entry["sliding_onset_wheel"] in (1, 2, None)
+            assert (out / entry["series_file"]).exists()
     for name in ("verdicts", "eq5", "gyroscopic", "delta_sweep", "boundaries", "onsets"):
         assert (out / "tables" / f"{name}.csv").exists() and (out / "tables" / f"{name}.parquet").exists()
     for scenario in ("static", "step-steer", "s-curve"):
         assert (out / "runs" / scenario / "mujoco" / "timeseries.parquet").exists()
     assert not summary["failures"]
-    assert {"5", "5-ext", "8", "8-ext", "13", "13-ext"} <= {v["equation"] for v in summary["verdicts"]}
+    assert {"5", "5-ext", "8", "turn-limit", "13", "13-ext"} <= {v["equation"] for v in summary["verdicts"]}
 
 
 def test_extended_normal_forces_agree_with_mujoco(study):
@@ -44,22 +54,52 @@ def test_extended_normal_forces_agree_with_mujoco(study):
     assert len(on_scenarios) == 4 and all(v["passed"] for v in ext), ext
 
 
-def test_extended_onsets_agree_with_mujoco(study):
+def test_extended_liftoff_agrees_with_mujoco(study):
     _, summary = study
-    for eqn in ("8-ext", "13-ext"):
-        vs = [v for v in _verdicts(summary, eqn) if v["metric"] == "onset_ratio"]
-        assert vs and all(v["passed"] for v in vs), vs
+    vs = [v for v in _verdicts(summary, "13-ext") if v["metric"] == "onset_ratio"]
+    assert vs and all(v["passed"] for v in vs), vs
 
 
-def test_boundary_ordering(study):
-    """MuJoCo's first onset is the one the extended criteria predict (kind and wheel), on every ramp."""
+def _ramp(summary, h, f):
+    return next(b for b in summary["boundaries"] if b["family"] == "boundary" and b["h_m"] == pytest.approx(h)
+                and b["f"] == pytest.approx(f) and b["radius_m"] == 1.0)
+
+
+@pytest.mark.parametrize(("h", "binding", "mode"), [(0.075, "lateral_capacity", "both_wheels"),
+                                                    (0.5, "inner_traction", "one_wheel")])
+def test_sliding_onset_at_the_determinate_limit(study, h, binding, mode):
+    """h = r and h = 0.5 m, f = 0.7, R = 1 m: MuJoCo's sliding onset is the determinate limit within
+    the ramp's resolution plus the detector's threshold spread (both measured on the ramp, not on
+    the residual), and it slides the way the binding constraint predicts (inner wheel 2 first)."""
+    _, summary = study
+    b = _ramp(summary, h, 0.7)
+    e = b["engines"]["mujoco"]
+    tol = b["onset_resolution"] + e["sliding_onset_threshold_spread"]
+    assert 0 < tol < 0.05, b  # a resolution, not a catch-all
+    assert e["sliding_onset_VOmega"] / b["limit_VOmega"] == pytest.approx(1.0, abs=tol), (b, e)
+    assert b["limit_binding"] == binding and e["sliding_mode"] == mode and e["sliding_onset_wheel"] == 2, e
+    if binding == "inner_traction":
+        assert e["sliding_onset_kind"] == "longitudinal" == b["limit_kind2"], e
+
+
+def test_paper_eq8_verdicts_pinned(study):
+    """Eq. (8) is non-conservative on every ramp (a regression that flips it fails here): it predicts
+    sliding 25 % to 200 % later than MuJoCo's robot slides (quick study: 1.29 to 2.83)."""
+    _, summary = study
+    ratios = [v["value"] for v in _verdicts(summary, "8") if v["metric"] == "onset_ratio"]
+    assert ratios and all(1.2 < q < 3.0 for q in ratios), ratios
+    assert not any(v["passed"] for v in _verdicts(summary, "8"))
+
+
+def test_first_saturation_inside_the_band(study):
+    """The solver-dependent first saturation lies in the band of the equal and proportional splits
+    (with the ramp's resolution at each end)."""
     _, summary = study
     for b in summary["boundaries"]:
-        assert b["mujoco_onset_kind"] == b["extended_onset_kind"], b
-        if b["extended_onset_kind"] != "liftoff":
-            assert b["mujoco_onset_wheel"] == b["ext_slip_wheel"], b
-    lift = [b for b in summary["boundaries"] if b["family"] == "liftoff"]
-    assert lift and all(b["first_liftoff_VOmega"] for b in lift)  # a real lift-off was reached
+        e = b["engines"]["mujoco"]
+        lo, hi = sorted((b["equal_split_VOmega"], b["proportional_split_VOmega"]))
+        tol = b["onset_resolution"]
+        assert lo * (1 - tol) <= e["first_saturation_VOmega"] <= hi * (1 + tol), (b, e)
 
 
 def test_gyroscopic_terms_consistent_reading_matches_mujoco(study):

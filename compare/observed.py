@@ -1,0 +1,135 @@
+"""What an engine's quasi-static ramp shows, reduced to its onsets (any engine: MuJoCo, Drake).
+
+The engine's run carries the shared onset events (`diffdrive.onsets`: sliding, saturation,
+lift-off, each with structured ``data``). `observe` turns them into one engine entry of a
+``boundaries`` row (docs/schema.md):
+
+* the **sliding onset** (primary): the first wheel that slides, when (t and V |Omega|), which
+  wheel, its kind (the direction of its sliding velocity), the criterion that fired;
+  ``liftoff`` if a wheel leaves the floor before any wheel slides, ``none`` if neither happens;
+* the **sliding mode**: ``both_wheels`` when the other wheel slides within `POST_ONSET_S`
+  (the robot as a whole loses the lateral force), ``one_wheel`` when it keeps rolling (one wheel's
+  traction gave way, the turn goes on over the other);
+* the **turn lost**: both wheels sliding at once, or A's path radius V / Omega off the ramp's
+  radius by more than `TURN_RADIUS_TOL`;
+* the **first saturation** (secondary, solver-dependent): the first wheel on its friction circle
+  and the lateral share it carried then.
+
+What follows the sliding onset is not the robot's behaviour: the ramp's open-loop voltages keep
+driving a sliding wheel, and the engine's normal force of a sliding contact chatters
+(docs/validation.md). `observe` therefore ends the ramp `POST_ONSET_S` after the sliding onset:
+every table, series and recording stops there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from diffdrive import onsets
+from diffdrive.results import RunResult
+
+# s: how much of a ramp is kept after its sliding onset, and the window in which a second sliding
+# wheel counts as "both wheels": the sliding dynamics (wheel spin, lateral creep) take tens of ms
+# (both wheels of an h = r ramp slide within 10-40 ms of each other), a ramp takes seconds
+POST_ONSET_S = 0.3
+# the turn is lost when A's path radius departs from the commanded one by more than this
+TURN_RADIUS_TOL = 0.05
+# the detector's own resolution: how far the sliding onset moves when its creep factor is divided
+# and multiplied by this (a soft contact's sliding develops over a finite time, so no threshold is
+# exact; the largest move is part of the onset's tolerance)
+THRESHOLD_FACTOR = 2.0
+
+
+def _at(res: RunResult, column: str, t: float) -> float:
+    return float(np.interp(t, res["t_s"], res[column]))
+
+
+def _VOmega(res: RunResult, t: float) -> float:
+    return abs(_at(res, "V_m_s", t) * _at(res, "Omega_rad_s", t))
+
+
+def _radius(res: RunResult, t: float) -> float:
+    Om = _at(res, "Omega_rad_s", t)
+    return _at(res, "V_m_s", t) / Om if Om else float("inf")
+
+
+def onset_rows(res: RunResult, t_end: float | None = None) -> list[dict]:
+    """The run's onset events up to `t_end`, one flat row each (the ``onsets`` table): t_s, event,
+    wheel, kind, criterion, VOmega_m_s2, radius_m and the event's other structured fields."""
+    out = []
+    for e in res.events:
+        if e.kind not in ("sliding_onset", "sliding_end", "saturation", "liftoff", "touchdown", "turn_lost"):
+            continue
+        if t_end is not None and e.t_s > t_end + 1e-12:
+            continue
+        out.append({"t_s": e.t_s, "event": e.kind, "VOmega_m_s2": _VOmega(res, e.t_s),
+                    "radius_m": _radius(res, e.t_s), **{k: v for k, v in e.data.items() if k != "solver_dependent"}})
+    return out
+
+
+def _first(res: RunResult, kind: str, wheel: int | None = None, after: float = -np.inf):
+    return next((e for e in res.events if e.kind == kind and e.t_s >= after
+                 and (wheel is None or e.data.get("wheel") == wheel)), None)
+
+
+def turn_lost(res: RunResult, radius: float, t_from: float = 0.0) -> tuple[float | None, str | None]:
+    """When the robot stops holding the turn (after `t_from`): both wheels sliding at once, or A's
+    radius off `radius` by more than TURN_RADIUS_TOL; (t, criterion) or (None, None)."""
+    t = res["t_s"]
+    both = (res["sliding1"] > 0) & (res["sliding2"] > 0) & (t >= t_from)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        off = (np.abs(res["V_m_s"] / res["Omega_rad_s"] / radius - 1.0) > TURN_RADIUS_TOL) & (t >= t_from)
+    hits = [(float(t[np.argmax(x)]), name) for x, name in ((both, "both_wheels_sliding"), (off, "radius_off"))
+            if x.any()]
+    return min(hits) if hits else (None, None)
+
+
+def threshold_spread(res: RunResult, q_onset: float, s: onsets.OnsetSettings = onsets.DEFAULT) -> float | None:
+    """The largest relative move of the sliding onset's V |Omega| when the detector's creep factor is
+    divided or multiplied by THRESHOLD_FACTOR (None if either variant finds no sliding)."""
+    moves = []
+    for factor in (1 / THRESHOLD_FACTOR, THRESHOLD_FACTOR):
+        found = onsets.detect(res.params, res.columns, s.replace(creep_factor=s.creep_factor * factor))
+        e = found.first("sliding_onset")
+        if e is None:
+            return None
+        moves.append(abs(_VOmega(res, e.t_s) / q_onset - 1.0))
+    return max(moves)
+
+
+def observe(res: RunResult, radius: float) -> dict:
+    """One engine's entry of a ramp's ``boundaries`` row (see the module docstring); also the
+    time `series_end_s` at which the ramp's tables and recordings end."""
+    slide = _first(res, "sliding_onset")
+    lift = _first(res, "liftoff")
+    sat = _first(res, "saturation")
+    out = {"sliding_onset_VOmega": None, "sliding_onset_t_s": None, "sliding_onset_kind": "none",
+           "sliding_onset_wheel": None, "sliding_onset_criterion": None, "sliding_onset_radius_m": None,
+           "sliding_mode": None, "second_wheel_sliding_VOmega": None, "sliding_onset_threshold_spread": None,
+           "turn_lost_VOmega": None, "turn_lost_criterion": None,
+           "first_saturation_VOmega": _VOmega(res, sat.t_s) if sat else None,
+           "first_saturation_wheel": sat.data["wheel"] if sat else None,
+           "first_saturation_lateral_share": sat.data["lateral_share"] if sat else None,
+           "liftoff_VOmega": None, "liftoff_wheel": None}
+    first_t = min([e.t_s for e in (slide, lift) if e is not None], default=None)
+    if lift is not None and lift.t_s == first_t:  # a wheel left the floor before any slid
+        out.update(sliding_onset_kind="liftoff", liftoff_VOmega=_VOmega(res, lift.t_s),
+                   liftoff_wheel=lift.data["wheel"])
+    if slide is not None:
+        out.update(sliding_onset_VOmega=_VOmega(res, slide.t_s), sliding_onset_t_s=slide.t_s,
+                   sliding_onset_wheel=slide.data["wheel"], sliding_onset_criterion=slide.data["criterion"],
+                   sliding_onset_radius_m=_radius(res, slide.t_s))
+        if out["sliding_onset_kind"] != "liftoff":
+            out["sliding_onset_kind"] = slide.data["kind"]
+        other = _first(res, "sliding_onset", wheel=3 - slide.data["wheel"], after=slide.t_s)
+        if other is not None:
+            out["second_wheel_sliding_VOmega"] = _VOmega(res, other.t_s)
+        out["sliding_mode"] = ("both_wheels" if other is not None and other.t_s - slide.t_s <= POST_ONSET_S
+                               else "one_wheel")
+        out["sliding_onset_threshold_spread"] = threshold_spread(res, out["sliding_onset_VOmega"])
+    out["series_end_s"] = min((first_t + POST_ONSET_S) if first_t is not None else np.inf, float(res["t_s"][-1]))
+    t_lost, why = turn_lost(res, radius)
+    if t_lost is not None and t_lost <= out["series_end_s"]:
+        out.update(turn_lost_VOmega=_VOmega(res, t_lost), turn_lost_criterion=why)
+    out["creep_compliance"] = res.extra.get("creep_compliance")
+    return out

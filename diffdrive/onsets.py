@@ -1,0 +1,258 @@
+"""Contact onsets as physical events, the same definitions for every engine (MuJoCo, Drake).
+
+An engine's run gives, per wheel k and per logged instant, the normal force ``N{k}_N``, the floor
+force in the horizontal body frame ``Fx{k}_N``, ``Fy{k}_N``, the friction utilisation ``util{k}``
+= hypot(Fx, Fy) / (f N) and the slip velocity of the wheel's material point at the contact
+``vslip_long{k}_m_s``, ``vslip_lat{k}_m_s``. From these, `detect` finds, with the thresholds of
+`OnsetSettings` (written into every result, so the data carry their own definitions):
+
+* **sliding onset** (the primary observed onset): a contact that *slides*, i.e. whose slip
+  speed clearly exceeds the creep the same contact shows while it rolls. A soft or regularised
+  contact creeps in proportion to its tangential force; its **creep compliance** (m/s per N,
+  along and across the rolling direction separately: a wheel's spin makes the two very different)
+  is measured on the run itself, as the median |v| / |F| over the rows where the contact is far
+  inside its friction circle (utilisation < ``creep_util_max``). The largest creep a rolling
+  contact can show is that compliance times its whole friction budget f N_k; the contact slides
+  when a slip component exceeds ``creep_factor`` times that (and ``speed_floor``) for
+  ``sustain_s`` while its force is on the friction circle (Coulomb: no sliding inside it). Its
+  **kind** is the direction of the *sliding* velocity (the slip velocity over the sustain window
+  minus the creep just before the onset): ``longitudinal``, ``lateral`` or ``combined``
+  (`classify_direction`);
+* **saturation** (secondary, solver-dependent): the contact force reaches the friction circle
+  (utilisation >= ``saturation_util`` for ``saturation_sustain_s``). With two wheels on one axle
+  the moment one saturates depends on how the contact solver splits the lateral force, which
+  rigid-body mechanics leaves open; the event carries the split Fy_k / (Fy1 + Fy2) at that moment;
+* **lift-off** / **touchdown**: contact lost (N_k < ``lift_off_frac`` Ns) for ``lift_min_s``,
+  and regained (N_k > ``lift_on_frac`` Ns) for ``lift_min_s``: one event per state change, with
+  hysteresis, so a contact that chatters for a step is not a lift-off.
+
+Events are `diffdrive.results.Event` with structured ``data`` (kind, wheel, criterion, slip
+speed, utilisation, ...), never text to parse.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from diffdrive.errors import UserError
+from diffdrive.params import Params
+from diffdrive.results import Event
+
+DIRECTIONS = ("longitudinal", "lateral", "combined")
+# a slip (or force) direction within 22.5 deg of the rolling direction is longitudinal, within
+# 22.5 deg of the axle lateral, and combined in between: the nearest of 0, 45 and 90 degrees
+LONGITUDINAL_MAX_DEG = 22.5
+LATERAL_MIN_DEG = 67.5
+WHEELS = (1, 2)
+
+
+def classify_direction(long: float, lat: float) -> str:
+    """"longitudinal", "lateral" or "combined": the direction of a planar vector (its components
+    along and across the rolling direction), by its angle to the rolling direction."""
+    angle = math.degrees(math.atan2(abs(lat), abs(long)))
+    if angle <= LONGITUDINAL_MAX_DEG:
+        return "longitudinal"
+    if angle >= LATERAL_MIN_DEG:
+        return "lateral"
+    return "combined"
+
+
+@dataclass(frozen=True)
+class OnsetSettings:
+    """The thresholds of every observed onset (see the module docstring).
+
+    ====================  =====  ===================================================================
+    creep_util_max        1      rows with utilisation below this are "rolling" (creep measured there)
+    creep_min_force_frac  1      ... and only where the force component is above this times f N_k
+    creep_factor          1      sliding: slip > creep_factor x the largest creep of a rolling contact
+    speed_floor_m_s       m/s    ... and > this (guards a contact that shows no measurable creep)
+    slide_util_min        1      ... and only while its utilisation is at least this (on its circle)
+    release_fraction      1      sliding ends below release_fraction x the threshold (hysteresis)
+    sustain_s             s      a sliding state must hold this long to count
+    saturation_util       1      saturation: utilisation at least this ...
+    saturation_sustain_s  s      ... for this long
+    lift_off_frac         1      lift-off: N_k < lift_off_frac Ns ...
+    lift_on_frac          1      ... touchdown: N_k > lift_on_frac Ns (hysteresis) ...
+    lift_min_s            s      ... each held this long
+    ====================  =====  ===================================================================
+    """
+
+    # 0.8: MuJoCo's creep stays proportional to the force up to utilisation 0.99 (measured), and a
+    # ramp's inner wheel starts at 0.3 to 0.6 (compare.runners.ramp_for), so it has rolling rows
+    creep_util_max: float = 0.8
+    creep_min_force_frac: float = 0.02
+    # 10x: a rolling contact's creep is proportional to its force (measured: MuJoCo's lateral
+    # creep is 1.5e-4 m/s per N of lateral force from 10 N to 20 N, to 1 %), so at the full
+    # friction budget it reaches at most 1x; sliding contacts reach 100x within 0.1 s
+    creep_factor: float = 10.0
+    speed_floor_m_s: float = 1e-4
+    # Coulomb: a contact slides only on its friction circle; 0.95 leaves room for an engine's cone
+    # approximation (MuJoCo's elliptic cone and Drake's regularised friction reach 1.000 when sliding)
+    slide_util_min: float = 0.95
+    release_fraction: float = 0.5
+    sustain_s: float = 0.02
+    saturation_util: float = 0.995
+    saturation_sustain_s: float = 0.01
+    lift_off_frac: float = 0.01
+    lift_on_frac: float = 0.05
+    # 20 ms: a contact that chatters loses its force for 1 to 3 logged rows (2 to 6 ms at 500 Hz)
+    lift_min_s: float = 0.02
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise UserError(f"onset setting {f.name} = {v!r}: must be a finite number > 0")
+        if not self.lift_off_frac < self.lift_on_frac:
+            raise UserError("onset settings: need lift_off_frac < lift_on_frac")
+        if not self.release_fraction < 1 or not self.creep_util_max < self.slide_util_min <= self.saturation_util:
+            raise UserError("onset settings: need release_fraction < 1 and "
+                            "creep_util_max < slide_util_min <= saturation_util")
+
+    def replace(self, **changes) -> OnsetSettings:
+        unknown = sorted(set(changes) - {f.name for f in dataclasses.fields(self)})
+        if unknown:
+            raise UserError(f"unknown onset setting(s) {', '.join(unknown)}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+DEFAULT = OnsetSettings()
+
+
+@dataclass
+class ContactOnsets:
+    """What `detect` found in one run: events (time order), per-row state columns
+    (``lifted{k}``, ``sliding{k}``, ``saturated{k}`` as 0/1 floats) and the measured creep
+    compliances (m/s per N, NaN where a direction had no rolling rows with force)."""
+
+    events: list[Event]
+    states: dict[str, np.ndarray]
+    creep: dict[str, float]
+    settings: OnsetSettings = field(default_factory=OnsetSettings)
+
+    def first(self, kind: str, wheel: int | None = None) -> Event | None:
+        return next((e for e in self.events if e.kind == kind and (wheel is None or e.data.get("wheel") == wheel)),
+                    None)
+
+
+def debounce(t: np.ndarray, on: np.ndarray, off: np.ndarray, min_s: float):
+    """A two-threshold state with a minimum duration: it switches on when `on` has held for `min_s`
+    (the event time is when it started to hold) and off when `off` has held for `min_s`.
+    Returns (state, on_times, off_times)."""
+    state = np.zeros(len(t), bool)
+    ons, offs = [], []
+    cur = False
+    since = None
+    for i in range(len(t)):
+        want = off[i] if cur else on[i]
+        if want:
+            if since is None:
+                since = i
+            if t[i] - t[since] >= min_s - 1e-12:
+                cur = not cur
+                state[since:i + 1] = cur
+                (ons if cur else offs).append(float(t[since]))
+                since = None
+        else:
+            since = None
+        state[i] = cur
+    return state, ons, offs
+
+
+def creep_compliance(cols: dict, k: int, f: float, s: OnsetSettings = DEFAULT) -> tuple[float, float]:
+    """Wheel k's creep compliance along and across its rolling direction, m/s per N: the median of
+    |v| / |F| over the rows where it rolls far inside its friction circle (NaN if there are none)."""
+    N = np.asarray(cols[f"N{k}_N"], float)
+    util = np.nan_to_num(np.asarray(cols[f"util{k}"], float), nan=np.inf)
+    rolling = (util < s.creep_util_max) & (N > 0)
+    out = []
+    for v_name, F_name in ((f"vslip_long{k}_m_s", f"Fx{k}_N"), (f"vslip_lat{k}_m_s", f"Fy{k}_N")):
+        F, v = np.abs(np.asarray(cols[F_name], float)), np.abs(np.asarray(cols[v_name], float))
+        sel = rolling & (F > s.creep_min_force_frac * f * N)
+        out.append(float(np.median(v[sel] / F[sel])) if sel.sum() >= 10 else float("nan"))
+    return out[0], out[1]
+
+
+def detect(p: Params, cols: dict, s: OnsetSettings = DEFAULT) -> ContactOnsets:
+    """Lift-off, saturation and sliding of both wheels in one run's columns (module docstring)."""
+    t = np.asarray(cols["t_s"], float)
+    events: list[Event] = []
+    states: dict[str, np.ndarray] = {}
+    creep: dict[str, float] = {}
+    Fy_total = np.asarray(cols["Fy1_N"], float) + np.asarray(cols["Fy2_N"], float)
+    compliance = _compliances(p, cols, s)
+    for k in WHEELS:
+        N = np.asarray(cols[f"N{k}_N"], float)
+        lifted, ons, offs = debounce(t, N < s.lift_off_frac * p.Ns, N > s.lift_on_frac * p.Ns, s.lift_min_s)
+        states[f"lifted{k}"] = lifted.astype(float)
+        events += [Event(x, "liftoff", f"wheel {k}: N < {s.lift_off_frac * p.Ns:.3g} N for {s.lift_min_s:g} s",
+                         {"wheel": k, "criterion": "contact_lost", "N_threshold_N": s.lift_off_frac * p.Ns})
+                   for x in ons]
+        events += [Event(x, "touchdown", f"wheel {k}: N > {s.lift_on_frac * p.Ns:.3g} N for {s.lift_min_s:g} s",
+                         {"wheel": k, "criterion": "contact_regained", "N_threshold_N": s.lift_on_frac * p.Ns})
+                   for x in offs]
+
+        util = np.nan_to_num(np.asarray(cols[f"util{k}"], float))
+        sat, ons, _ = debounce(t, (util >= s.saturation_util) & ~lifted,
+                               (util < s.saturation_util - 0.01) | lifted, s.saturation_sustain_s)
+        states[f"saturated{k}"] = sat.astype(float)
+        Fy = np.asarray(cols[f"Fy{k}_N"], float)
+        for x in ons:
+            i = int(np.searchsorted(t, x))
+            share = float(Fy[i] / Fy_total[i]) if Fy_total[i] else float("nan")
+            events.append(Event(x, "saturation", f"wheel {k} on its friction circle (solver-dependent), "
+                                f"lateral share {share:.2f}",
+                                {"wheel": k, "criterion": "utilisation", "utilisation": float(util[i]),
+                                 "lateral_share": share, "solver_dependent": True}))
+
+        c_long, c_lat = compliance[k]
+        creep[f"wheel{k}_long_m_s_per_N"], creep[f"wheel{k}_lat_m_s_per_N"] = c_long, c_lat
+        budget = p.f * np.clip(N, 0.0, None)
+        th = [np.maximum(s.creep_factor * (c if math.isfinite(c) else 0.0) * budget, s.speed_floor_m_s)
+              for c in (c_long, c_lat)]
+        v = [np.asarray(cols[f"vslip_long{k}_m_s"], float), np.asarray(cols[f"vslip_lat{k}_m_s"], float)]
+        over = [np.abs(vi) > thi for vi, thi in zip(v, th, strict=True)]
+        under = [np.abs(vi) < s.release_fraction * thi for vi, thi in zip(v, th, strict=True)]
+        on_circle = util >= s.slide_util_min
+        sliding, ons, offs = debounce(t, (over[0] | over[1]) & on_circle & ~lifted,
+                                      (under[0] & under[1]) | ~on_circle | lifted, s.sustain_s)
+        states[f"sliding{k}"] = sliding.astype(float)
+        for x in ons:
+            events.append(_sliding_event(t, x, k, v, th, over, util, s))
+        events += [Event(x, "sliding_end", f"wheel {k} rolls again", {"wheel": k}) for x in offs]
+    events.sort(key=lambda e: e.t_s)
+    return ContactOnsets(events, states, creep, s)
+
+
+def _compliances(p: Params, cols: dict, s: OnsetSettings) -> dict[int, tuple[float, float]]:
+    """Each wheel's creep compliances; a direction a wheel never rolled in with force takes the
+    other wheel's (the same contact model and material; NaN if neither has one)."""
+    c = {k: creep_compliance(cols, k, p.f, s) for k in WHEELS}
+    return {k: tuple(own if math.isfinite(own) else other for own, other in zip(c[k], c[3 - k], strict=True))
+            for k in WHEELS}
+
+
+def _sliding_event(t, x, k, v, th, over, util, s: OnsetSettings) -> Event:
+    i0 = int(np.searchsorted(t, x))
+    i1 = max(i0 + 1, int(np.searchsorted(t, x + s.sustain_s)) + 1)
+    b0 = max(0, int(np.searchsorted(t, x - s.sustain_s)))
+    before = [float(np.mean(vi[b0:i0])) if i0 > b0 else 0.0 for vi in v]
+    during = [float(np.mean(vi[i0:i1])) for vi in v]
+    excess = [d - b for d, b in zip(during, before, strict=True)]
+    kind = classify_direction(*excess)
+    fired = [name for name, o in zip(("longitudinal", "lateral"), over, strict=True) if o[i0]]
+    speed = float(np.hypot(v[0][i0], v[1][i0]))
+    return Event(x, "sliding_onset",
+                 f"wheel {k} slides ({kind}): slip {abs(v[0][i0]):.3g} m/s along, {abs(v[1][i0]):.3g} m/s across",
+                 {"wheel": k, "kind": kind, "criterion": f"slip_over_creep_{'+'.join(fired) or 'sustained'}",
+                  "slip_speed_m_s": speed, "slip_long_m_s": float(v[0][i0]), "slip_lat_m_s": float(v[1][i0]),
+                  "sliding_long_m_s": excess[0], "sliding_lat_m_s": excess[1],
+                  "threshold_long_m_s": float(th[0][i0]), "threshold_lat_m_s": float(th[1][i0]),
+                  "utilisation": float(util[i0])})
