@@ -1,0 +1,488 @@
+"""The Drake contact model (`drake_model/`): statics, the smooth caster, the motor law, rolling
+resistance, agreement with MuJoCo, failures, settings; the slow tests print the measurements quoted
+in docs/drake_model.md (run them with ``pytest -m slow -s tests/test_drake_model.py``)."""
+
+from __future__ import annotations
+
+import ast
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydrake.multibody.plant import CalcContactFrictionFromSurfaceProperties
+
+import drake_model
+from diffdrive import scenarios
+from diffdrive.errors import UserError
+from diffdrive.params import Params
+from diffdrive.path import straight_line
+from diffdrive.results import SHARED_COLUMNS
+from drake_model import build as drake_build
+from drake_model import motor
+from drake_model.run import EXTRA_COLUMNS, Simulation, run, run_scenario
+from drake_model.settings import DEFAULT, DrakeSettings
+
+# Each wheel's static load, hand value (eq. 11): Ns = (m1 + 2 mk) g a1 / (2 (a + a1)) with the
+# paper's m1 = 4.15 kg, mk = 1.1 kg (so m1 + 2 mk = 6.35 kg, "6.4 kg" rounded), g = 9.81 m/s^2,
+# a1 = 0.25 m, a = 0.15 m: Ns = 6.35 * 9.81 * 0.25 / (2 * 0.4) = 15.573375 / 0.8 = 19.4667 N
+# (with the rounded 6.4 kg it would be 19.62 N). The caster carries M g - 2 Ns =
+# 62.2935 - 38.9334 = 23.3601 N.
+NS_HAND = 19.4667  # N
+NCASTER_HAND = 23.3601  # N
+HAND_ROUNDING = 1e-4  # N: the hand values are rounded to 0.1 mN
+# Drake's compliant point contact at rest: the settled loads meet the statics to the contact
+# solver's convergence (measured 4e-6 relative; the robot is slightly pitched by the unequal
+# sinkage of wheels and caster, which moves C1 over the support points by ~1e-6 of a + a1)
+STATIC_RTOL = 2e-5
+# Drake against MuJoCo at rest: both meet the statics to < 1e-5, so they meet each other too
+STATIC_ENGINES_RTOL = 2e-5
+# a frictionless contact: tangential force in newtons (solver noise only)
+FRICTIONLESS_ATOL = 1e-9  # N
+# the negative control: a caster with the wheels' friction carries at least this while sliding
+FRICTION_PRESENT_MIN = 0.1  # N
+# the PD actuator against the motor formula: rounding only
+MOTOR_RTOL = 1e-12
+# straight run, Drake against MuJoCo: the contacts' compliance differs (Drake sinks 9.7e-5 m at
+# the default stiffness, MuJoCo ~5e-5 m), so the wheels' rolling radius differs by ~5e-5 of r:
+# V agrees to a few 1e-4 and phidot to ~1e-3, not to rounding
+STRAIGHT_V_RTOL = 1e-3
+STRAIGHT_PHIDOT_RTOL = 2e-3
+STRAIGHT_N_ATOL = 0.01  # N, final loads (the longitudinal load transfer of the acceleration)
+# coasting: the deceleration against its definition m Vdot = -(delta / r)(N1 + N2); the wheel
+# rolls on the contact point half the sinkage above the sphere's bottom, so the effective radius
+# is r - 4.9e-5 m and the rolling lever delta / r is 6.5e-4 larger (measured 5.8e-4)
+COAST_RTOL = 1.5e-3
+# the floor, not the chassis, takes the rolling couple's reaction: with h = r the coasting loads
+# equal MuJoCo's (whose default is the same) to this; a chassis reaction moves N1 by -0.036 N
+COAST_N_ATOL = 1e-3  # N
+# the columns' material-point slip speed against Drake's own slip_speed() of the same contact
+SLIP_ATOL = 1e-9  # m/s
+
+
+@pytest.fixture(scope="module")
+def p() -> Params:
+    return Params()
+
+
+@pytest.fixture(scope="module")
+def static_run(p):
+    return run_scenario(p, scenarios.get("static"))
+
+
+# ---- statics ------------------------------------------------------------------------------------
+def test_static_loads_hand_values(p, static_run):
+    assert p.Ns == pytest.approx(NS_HAND, abs=HAND_ROUNDING)
+    assert p.M * p.g - 2 * p.Ns == pytest.approx(NCASTER_HAND, abs=HAND_ROUNDING)
+    N1, N2, Nc = (float(static_run[c][-1]) for c in ("N1_N", "N2_N", "Ncaster_N"))
+    msg = (f"Drake at rest: N1 = {N1:.6f} N, N2 = {N2:.6f} N (Ns = {p.Ns:.6f} N, rel {N1 / p.Ns - 1:+.2e}), "
+           f"caster {Nc:.6f} N (M g - 2 Ns = {p.M * p.g - 2 * p.Ns:.6f} N, rel {Nc / p.N_caster_static - 1:+.2e})")
+    assert N1 == pytest.approx(p.Ns, rel=STATIC_RTOL), msg
+    assert N2 == pytest.approx(p.Ns, rel=STATIC_RTOL), msg
+    assert Nc == pytest.approx(p.M * p.g - 2 * p.Ns, rel=STATIC_RTOL), msg
+    # the vertical balance, to the residual of the settled bounce (measured 3e-9 relative)
+    assert N1 + N2 + Nc == pytest.approx(p.M * p.g, rel=1e-8), msg
+    assert np.ptp(static_run["x_m"]) < 1e-9 and np.ptp(static_run["N1_N"]) < 1e-6  # at rest, nothing moves
+
+
+def test_static_loads_match_mujoco(p, static_run):
+    from mujoco_model.run import run_scenario as run_mujoco
+
+    m = run_mujoco(p, scenarios.get("static"))
+    msg = ", ".join(f"{c}: Drake {static_run[c][-1]:.6f} N, MuJoCo {m[c][-1]:.6f} N "
+                    f"(rel {static_run[c][-1] / m[c][-1] - 1:+.2e})" for c in ("N1_N", "N2_N", "Ncaster_N"))
+    for c in ("N1_N", "N2_N", "Ncaster_N"):
+        assert static_run[c][-1] == pytest.approx(m[c][-1], rel=STATIC_ENGINES_RTOL), msg
+
+
+def test_default_approximation_statics_both(p):
+    """"sap" at rest meets the statics as well as "lagged" (the default's choice is made on slip)."""
+    r = run_scenario(p, scenarios.get("static"), duration_s=0.2,
+                     settings=DEFAULT.replace(discrete_contact_approximation="sap"))
+    assert r["N1_N"][-1] == pytest.approx(p.Ns, rel=STATIC_RTOL)
+    assert r["Ncaster_N"][-1] == pytest.approx(p.N_caster_static, rel=STATIC_RTOL)
+
+
+# ---- the caster ----------------------------------------------------------------------------------
+def _friction_of(robot, name: str):
+    from pydrake.geometry import Role
+
+    sg = robot.diagram.GetSubsystemByName("scene_graph")
+    inspector = sg.model_inspector()
+    gid = next(g for g in inspector.GetAllGeometryIds() if inspector.GetName(g).endswith(name))
+    return inspector.GetProperties(gid, Role.kProximity).GetProperty("material", "coulomb_friction")
+
+
+def test_caster_pair_friction_is_zero(p):
+    """Drake's combination 2 mu1 mu2 / (mu1 + mu2) of the caster's 0 and the floor's f is 0; the
+    wheels' f with the floor's f stays f."""
+    robot = drake_build.build(p)
+    floor, caster, wheel = (_friction_of(robot, n) for n in ("floor", "caster", "wheel_right_collision"))
+    pair = CalcContactFrictionFromSurfaceProperties(caster, floor)
+    assert pair.static_friction() == 0.0 and pair.dynamic_friction() == 0.0
+    assert CalcContactFrictionFromSurfaceProperties(wheel, floor).dynamic_friction() == pytest.approx(p.f)
+
+
+def _caster_tangential_force_sliding(p, monkeypatch=None) -> tuple[float, float]:
+    """The caster's and wheel 1's tangential force while the robot slides sideways at 0.2 m/s."""
+    sim = Simulation(p, settings=DEFAULT.replace(settle_s=0.1))
+    x = sim.state()
+    x[sim.nq + sim._cv + 4] = 0.2  # sideways (y) velocity of A: every contact slides
+    sim.plant.SetPositionsAndVelocities(sim.pc, x)
+    caster, wheel = [], []
+    for _ in range(5):
+        sim.tick(0.0, 0.0)
+        c = sim.contacts()
+        caster.append(math.hypot(c[2, 1], c[2, 2]))
+        wheel.append(math.hypot(c[0, 1], c[0, 2]))
+        assert c[2, 3] > 1.0  # the caster carries load
+    return max(caster), min(wheel)
+
+
+def test_caster_is_frictionless_while_sliding(p):
+    caster, wheel = _caster_tangential_force_sliding(p)
+    assert caster < FRICTIONLESS_ATOL
+    assert wheel > FRICTION_PRESENT_MIN  # the wheels' contacts do carry friction
+
+
+def test_caster_with_friction_would_carry_force(p, monkeypatch):
+    """Negative control: give the caster the wheels' friction and its sliding contact carries force."""
+    original = drake_build.contact_properties
+
+    def rough(mu, s, relaxation_time):
+        return original(p.f if mu == 0.0 else mu, s, relaxation_time)
+
+    monkeypatch.setattr(drake_build, "contact_properties", rough)
+    caster, _ = _caster_tangential_force_sliding(p)
+    assert caster > FRICTION_PRESENT_MIN
+
+
+# ---- the motor -----------------------------------------------------------------------------------
+@pytest.mark.parametrize("V, Omega, U1, U2", [(0.0, 0.0, 3.2, 3.2), (0.5, 0.3, 3.2, 1.0), (1.5, -1.0, -2.0, 5.0)])
+def test_motor_torque_law(p, V, Omega, U1, U2):
+    """The PD actuator's torque (Drake's net actuation) is n c U / R - (n c)^2 phidot / R, phidot at
+    the step's end (implicit), in joint coordinates: Drake does not scale it by the gear ratio."""
+    sim = Simulation(p, settings=DEFAULT.replace(settle_s=0.05))
+    sim.place(sim.start, V, Omega)
+    sim.tick(U1, U2)
+    w = sim.state()[sim.nq + np.array(sim.robot.wheel_v)]
+    plant = sim.plant
+    tau = plant.get_net_actuation_output_port().Eval(sim.pc)
+    starts = [plant.get_joint_actuator(i).input_start() for i in plant.GetJointActuatorIndices()]
+    expected = motor.torque(p, np.array([U1, U2]), w)
+    np.testing.assert_allclose(tau[starts], expected, rtol=MOTOR_RTOL, atol=1e-15)
+    assert motor.damping_gain(p) == pytest.approx((p.n * p.c) ** 2 / p.R)
+
+
+def test_free_spinning_wheels_reach_U_over_nc(p):
+    """In free fall (no contact) the wheels spin up to the free-running speed U / (n c) exactly: the
+    PD's desired speed is not scaled by the gear ratio. (Opposite voltages: the reactions on the
+    chassis cancel, so the joint speeds are absolute; R small for a short time constant.)"""
+    q = p.replace(R=0.05)  # Kd = (n c)^2 / R = 0.05 N m s: time constant (Jky + n^2 Jry) / Kd = 21 ms
+    sim = Simulation(q, settle=False)
+    x = sim.state()
+    x[sim._cq + 6] = 5.0  # A 5 m up: 0.8 s of free fall stays 1.8 m above the floor
+    sim.plant.SetPositionsAndVelocities(sim.pc, x)
+    U = 2.0
+    for _ in range(800):
+        sim.tick(U, -U)
+    w = sim.state()[sim.nq + np.array(sim.robot.wheel_v)]
+    assert sim.normal_forces() == (0.0, 0.0)
+    np.testing.assert_allclose(w, [U / (q.n * q.c), -U / (q.n * q.c)], rtol=1e-9)
+
+
+def test_currents_column(p):
+    """i_k = (U_k - n c phidot_k) / R with the wheel speed at the tick's end (the current that made
+    the tick's torque): from rest the current jumps to ~U0 / R in the first tick (no inductance)."""
+    r = run_scenario(p, scenarios.get("straight"), duration_s=0.2)
+    assert r["i1_A"][0] == pytest.approx(p.U0 / p.R, rel=1e-3)
+    # against the row's own (tick-start) wheel speed: off by n c phiddot dt / R only
+    assert np.all(np.abs(r["i1_A"] - motor.current(p, r["U1_V"], r["phi1dot_rad_s"])) < 1e-3)
+
+
+# ---- rolling resistance ----------------------------------------------------------------------------
+def test_coasting_deceleration_and_floor_reaction(p):
+    """Motors open (R -> 1e6 Ohm: no torque, no back-EMF braking), coasting from 1 m/s: m Vdot =
+    -(delta / r)(N1 + N2), and the loads are MuJoCo's (whose rolling couple also reacts on the floor)."""
+    from mujoco_model.run import run as run_mujoco
+
+    def zero(p, t):
+        return 0.0, 0.0
+
+    r = run(p.replace(R=1e6), straight_line(), voltages=zero, duration_s=1.0, initial_velocity=(1.0, 0.0))
+    m = run_mujoco(p, straight_line(), voltages=zero, duration_s=1.0, initial_velocity=(1.0, 0.0), actuation=False)
+    sel = (r.t > 0.2) & (r.t < 0.8)
+    decel = np.polyfit(r.t[sel], r["V_m_s"][sel], 1)[0]
+    expected = -(p.delta / p.r) * np.mean(r["N1_N"][sel] + r["N2_N"][sel]) / p.m
+    N1, N1_mj = r["N1_N"][sel].mean(), m["N1_N"][(m.t > 0.2) & (m.t < 0.8)].mean()
+    msg = (f"coasting: Vdot {decel:.6f} m/s^2 vs -(delta/r)(N1+N2)/m = {expected:.6f} "
+           f"(rel {decel / expected - 1:+.2e}); N1 Drake {N1:.5f} N, MuJoCo {N1_mj:.5f} N")
+    assert decel == pytest.approx(expected, rel=COAST_RTOL), msg
+    assert N1 == pytest.approx(N1_mj, abs=COAST_N_ATOL), msg
+    np.testing.assert_allclose(r["Mroll1_Nm"][sel], -p.delta * r["N1_N"][sel], rtol=1e-3)  # tanh saturated
+
+
+# ---- runs ----------------------------------------------------------------------------------------
+def test_straight_run_agrees_with_mujoco(p):
+    from mujoco_model.run import run_scenario as run_mujoco
+
+    d = run_scenario(p, scenarios.get("straight"))
+    m = run_mujoco(p, scenarios.get("straight"))
+    n = min(len(d.t), len(m.t))
+    assert np.allclose(d.t[:n], m.t[:n])
+    rel = {c: d[c][n - 1] / m[c][n - 1] - 1 for c in ("V_m_s", "x_m", "phi1dot_rad_s")}
+    dV = np.max(np.abs(d["V_m_s"][:n] - m["V_m_s"][:n]))
+    msg = (f"straight, t = {d.t[n - 1]:g} s: V Drake {d['V_m_s'][n - 1]:.5f} vs MuJoCo {m['V_m_s'][n - 1]:.5f} m/s "
+           f"(rel {rel['V_m_s']:+.2e}, max |dV| {dV:.2e} m/s), x rel {rel['x_m']:+.2e}, phi1dot rel "
+           f"{rel['phi1dot_rad_s']:+.2e}, N1 {d['N1_N'][n - 1]:.4f} vs {m['N1_N'][n - 1]:.4f} N")
+    assert abs(rel["V_m_s"]) < STRAIGHT_V_RTOL, msg
+    assert abs(rel["x_m"]) < STRAIGHT_V_RTOL, msg
+    assert abs(rel["phi1dot_rad_s"]) < STRAIGHT_PHIDOT_RTOL, msg
+    assert dV < STRAIGHT_V_RTOL * np.max(m["V_m_s"]), msg
+    assert abs(d["N1_N"][n - 1] - m["N1_N"][n - 1]) < STRAIGHT_N_ATOL, msg
+    print(msg)
+
+
+def test_step_steer_runs(p):
+    r = run_scenario(p, scenarios.get("step-steer"))
+    assert r.model == "drake" and r.scenario == "step-steer"
+    assert r.t[-1] == pytest.approx(scenarios.STEER_END)
+    for c in SHARED_COLUMNS + EXTRA_COLUMNS:
+        assert c in r.columns, c
+    for c in ("x_m", "V_m_s", "Omega_rad_s", "N1_N", "N2_N", "Fy1_N", "i1_A", "vslip_lat1_m_s", "ay_C1_m_s2"):
+        assert np.isfinite(r[c]).all(), c
+    assert r["Omega_rad_s"][-1] > 0.1  # U1 > U2: a left turn
+    assert r["N1_N"][-1] > r["N2_N"][-1]  # the outer (right) wheel carries more
+    assert set(r["ncontact1"]) == {1.0} and set(r["ncontact2"]) == {1.0}
+    assert [e.kind for e in r.events][-1] == "end"
+    d = r.extra["drake"]
+    assert d["steps"] == 7001 and d["time_step_s"] == DEFAULT.time_step and d["drake_version"]
+    assert r.extra["drake_settings"] == DEFAULT.to_dict()
+
+
+def test_rolling_start_and_slip_columns_match_drake(p):
+    """A rolling start has the asked V and Omega with both wheels rolling; the logged material-point
+    slip speed equals Drake's own slip_speed() (geometry at the step's start, velocities at its end)."""
+    from drake_model.run import CONTACT_FIELDS, _columns
+
+    sim = Simulation(p, straight_line(), DEFAULT.replace(settle_s=0.1), (0.0, 0.0, 0.3))
+    sim.place(sim.start, 1.2, 0.8)
+    rows = np.empty((50, sim.nraw))
+    for k in range(50):
+        sim.tick(2.9, 1.9, rows[k], k * sim.dt_tick)
+    cols, _ = _columns(p, sim, straight_line(), rows, [None] * 50, False)
+    assert cols["V_m_s"][0] == pytest.approx(1.2, abs=1e-12)
+    assert cols["Omega_rad_s"][0] == pytest.approx(0.8, abs=1e-12)
+    assert cols["psi_rad"][0] == pytest.approx(0.3, abs=1e-12)
+    assert cols["phi1dot_rad_s"][0] == pytest.approx((1.2 + p.l * 0.8) / p.r, abs=1e-12)
+    cont = rows[:, -3 * CONTACT_FIELDS:].reshape(50, 3, CONTACT_FIELDS)
+    for k in (0, 1):
+        mine = np.hypot(cols[f"vslip_long{k + 1}_m_s"], cols[f"vslip_lat{k + 1}_m_s"])
+        np.testing.assert_allclose(mine, cont[:, k, 7], atol=SLIP_ATOL)
+
+
+def test_closed_loop_s_curve_start(p):
+    sc = scenarios.get("s-curve")
+    x0, y0, psi0 = sc.start
+    r = run(p, sc.path, duration_s=0.3, start=(x0, y0 - 0.05, psi0))  # closed loop, 5 cm right of the line
+    assert r["Delta_m"][0] == pytest.approx(0.05, abs=1e-9)  # the line is to the left: Delta > 0
+    assert r["Omega_rad_s"][5] > 0  # the controller first turns left, towards it
+    np.testing.assert_allclose(r["U1_V"] - r["U2_V"], 2 * p.k_SI * r["Delta_m"], atol=1e-12)  # eq. (9)
+
+
+def test_runners_and_cli_accept_drake(p, tmp_path):
+    from compare.runners import run as run_model
+    from diffdrive.cli import main
+    from diffdrive.results import RunResult
+
+    r = run_model("drake", p, scenarios.get("static"), duration_s=0.1)
+    assert r.model == "drake"
+    assert main(["run", "static", "--model", "drake", "--duration", "0.1", "--out", str(tmp_path / "run")]) == 0
+    back = RunResult.read(tmp_path / "run")
+    assert back.model == "drake" and "drake" in back.extra and "Fy1_N" in back.columns
+
+
+# ---- failures and settings -------------------------------------------------------------------------
+def test_nan_input_fails_loudly(p):
+    def nan(p, t):
+        return (math.nan, math.nan) if t > 0.05 else (0.0, 0.0)
+
+    with pytest.raises(UserError, match="NaN|failed"):
+        run(p, straight_line(), voltages=nan, duration_s=0.3)
+
+
+def test_exploding_state_fails_loudly(p):
+    with pytest.raises(UserError, match="exploded"):
+        run(p, straight_line(), voltages=lambda p, t: (50.0, 50.0), duration_s=1.0,
+            settings=DEFAULT.replace(max_speed=20.0))
+
+
+@pytest.mark.parametrize("changes, match", [
+    ({"discrete_contact_approximation": "tamsi"}, "lagged"),
+    ({"discrete_contact_approximation": "bogus"}, "lagged"),
+    ({"point_stiffness": -1.0}, "point_stiffness"),
+    ({"time_step": 0.0}, "time_step"),
+    ({"rolling_sign_speed": math.nan}, "rolling_sign_speed"),
+    ({"hunt_crossley_dissipation": -1.0}, "hunt_crossley_dissipation"),
+    ({"settle_s": math.inf}, "settle_s"),
+    ({"max_speed": "fast"}, "max_speed"),
+])
+def test_bad_settings(changes, match):
+    with pytest.raises(UserError, match=match):
+        DEFAULT.replace(**changes)
+
+
+def test_settings_replace_and_dict():
+    with pytest.raises(UserError, match="unknown drake setting"):
+        DEFAULT.replace(timestep=1e-3)
+    s = DEFAULT.replace(discrete_contact_approximation="sap")
+    assert s.discrete_contact_approximation == "sap" and DEFAULT.discrete_contact_approximation == "lagged"
+    assert DrakeSettings(**s.to_dict()) == s
+
+
+def test_time_step_must_divide_the_control_period(p):
+    with pytest.raises(UserError, match="whole number"):
+        Simulation(p, settings=DEFAULT.replace(time_step=3e-4))
+    sim = Simulation(p, settings=DEFAULT.replace(time_step=5e-4, settle_s=0.01))
+    assert sim.nstep == 2
+
+
+def test_bad_params_fail_before_drake(p, monkeypatch):
+    def boom(*a, **k):
+        raise AssertionError("Drake was touched")
+
+    monkeypatch.setattr(drake_build, "DiagramBuilder", boom)
+    with pytest.raises(UserError, match="J1"):
+        drake_build.build(p.replace(J1=0.05))
+    with pytest.raises(UserError, match="Params"):
+        drake_build.build({"m1": 4.15})
+
+
+def test_independent_of_the_analytic_model():
+    """drake_model never imports the analytic package."""
+    pkg = Path(drake_model.__file__).parent
+    for src in pkg.glob("*.py"):
+        tree = ast.parse(src.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                names = [node.module or ""]
+            else:
+                continue
+            assert not any(n == "analytic" or n.startswith("analytic.") for n in names), (src.name, names)
+
+
+# ---- measurements for docs/drake_model.md (slow) ---------------------------------------------------
+RAMP_PARAMS = {"h": 0.075, "f": 0.7}
+
+
+def _steady_turn(p, engine: str, settings=None, V=1.3, radius=1.0, hold_s=2.0):
+    """Hold the R = 1 m ramp's voltages at V: a steady left turn (rolling start at V, V / R)."""
+    from compare.ramp import Ramp, ramp_scenario
+
+    sc = ramp_scenario(p, Ramp(radius, V * V / radius, V * V / radius * 1.0001, 1e-6))
+    U = sc.open_loop(p, 0.0)
+    kw = dict(voltages=lambda p, t: U, duration_s=hold_s, start=sc.start, initial_velocity=sc.initial_velocity)
+    if engine == "mujoco":
+        from mujoco_model.run import run as run_mujoco
+
+        r = run_mujoco(p, sc.path, **kw)
+    else:
+        r = run(p, sc.path, settings=settings, **kw)
+    sel = r.t > hold_s - 0.5
+    return {c: float(np.mean(r[c][sel])) for c in ("V_m_s", "Omega_rad_s", "N1_N", "N2_N", "Fy1_N", "Fy2_N",
+                                                      "util1", "util2", "vslip_lat1_m_s")}
+
+
+@pytest.mark.slow
+def test_report_lateral_split_steady_turn():
+    p = Params().replace(**RAMP_PARAMS)
+    rows = {"mujoco": _steady_turn(p, "mujoco")}
+    for approx in ("lagged", "sap", "similar"):
+        rows[approx] = _steady_turn(p, "drake", DEFAULT.replace(discrete_contact_approximation=approx))
+    rows["lagged, stiction 1e-5"] = _steady_turn(p, "drake", DEFAULT.replace(stiction_tolerance=1e-5))
+    print("\nsteady turn R = 1 m, V = 1.3 m/s (h = 0.075, f = 0.7), means over the last 0.5 s of 2 s:")
+    print("| engine | V m/s | Omega rad/s | N1 N | N2 N | Fy1 N | Fy2 N | Fy1/(Fy1+Fy2) | N1/(N1+N2) | util1 | util2 |")
+    for k, r in rows.items():
+        print(f"| {k} | {r['V_m_s']:.4f} | {r['Omega_rad_s']:.4f} | {r['N1_N']:.3f} | {r['N2_N']:.3f} | "
+              f"{r['Fy1_N']:.3f} | {r['Fy2_N']:.3f} | {r['Fy1_N'] / (r['Fy1_N'] + r['Fy2_N']):.3f} | "
+              f"{r['N1_N'] / (r['N1_N'] + r['N2_N']):.3f} | {r['util1']:.3f} | {r['util2']:.3f} |")
+    sap = rows["sap"]
+    assert sap["Fy1_N"] == pytest.approx(sap["Fy2_N"], rel=1e-2)  # SAP splits the lateral force equally
+    for r in rows.values():  # every engine carries the same total (the turn's centripetal force)
+        assert r["Fy1_N"] + r["Fy2_N"] == pytest.approx(rows["mujoco"]["Fy1_N"] + rows["mujoco"]["Fy2_N"], rel=2e-2)
+
+
+@pytest.mark.slow
+def test_report_ramp_contacts_after_slip():
+    """On the R = 1 m ramp past the slip onset "lagged" keeps both wheels on the floor; "sap" and
+    "similar" glide (their O(dt) separation of sliding contacts lifts the wheels off)."""
+    from compare.ramp import ramp_scenario
+    from compare.runners import ramp_for
+
+    p = Params().replace(**RAMP_PARAMS)
+    rp, _ = ramp_for(p, 1.0)
+    sc = ramp_scenario(p, rp)
+    print(f"\nramp R = 1 m, V|Omega| {rp.q_start:.3f} -> {rp.q_end:.3f} m/s^2 in {rp.duration_s:.2f} s:")
+    out = {}
+    for approx in ("lagged", "sap", "similar"):
+        t0 = time.perf_counter()
+        r = run(p, sc.path, voltages=sc.open_loop, duration_s=sc.duration_s, start=sc.start,
+                initial_velocity=sc.initial_velocity, settings=DEFAULT.replace(discrete_contact_approximation=approx))
+        wall = time.perf_counter() - t0
+        u = [np.nan_to_num(r[f"util{k}"]) for k in (1, 2)]
+        sat = [float(r.t[np.argmax(x >= 0.999)]) if (x >= 0.999).any() else None for x in u]
+        lost = float(r.t[np.argmax((r["ncontact1"] == 0) | (r["ncontact2"] == 0))]) if (
+            (r["ncontact1"] == 0) | (r["ncontact2"] == 0)).any() else None
+        out[approx] = lost
+        print(f"  {approx}: wall {wall:.2f} s, wheel 1/2 friction saturated from t = {sat[0]} / {sat[1]} s, "
+              f"first wheel without contact at t = {lost} s, max z_A {r['z_A_m'].max():.5f} m")
+    assert out["lagged"] is None
+    assert out["sap"] is not None
+
+
+@pytest.mark.slow
+def test_report_inductance_cost():
+    """What the quasi-static motor (L -> 0) costs, measured on the reduced model (the only one of
+    ours with the inductance as a parameter): step-steer and the R = 1 m ramp, L = 0.2 mH vs 1e-7 H."""
+    from analytic.reference import simulate
+    from compare.ramp import ramp_scenario
+    from compare.runners import ramp_for
+
+    p = Params()
+    q = Params().replace(**RAMP_PARAMS)
+    cases = [("step-steer", p, scenarios.get("step-steer")), ("ramp R = 1 m", q, ramp_scenario(q, ramp_for(q, 1.0)[0]))]
+    print("\nreduced model, paper's L = 0.2 mH against L = 1e-7 H (same inputs):")
+    for name, pp, sc in cases:
+        a, b = simulate(pp, sc), simulate(pp.replace(L=1e-7), sc)
+        tt = np.linspace(0.0, min(a.t[-1], b.t[-1]), 20001)
+        parts = []
+        for c in ("V_m_s", "Omega_rad_s", "N1_N", "N2_N", "i1_A", "x_m", "y_m", "psi_rad"):
+            d = np.abs(np.interp(tt, a.t, a[c]) - np.interp(tt, b.t, b[c]))
+            parts.append(f"{c} {d.max():.2e} (t = {tt[np.argmax(d)]:.4f} s)")
+        on_a = [round(e.t_s, 4) for e in a.events if e.kind == "slip_onset"]
+        on_b = [round(e.t_s, 4) for e in b.events if e.kind == "slip_onset"]
+        print(f"  {name}: max |difference| " + ", ".join(parts) + f"; slip onsets {on_a} vs {on_b}")
+        assert np.abs(a["V_m_s"][-1] - b["V_m_s"][-1]) < 1e-3
+
+
+@pytest.mark.slow
+def test_report_speed(p):
+    """Wall time of a 10 s open-loop run (straight, logging at 500 Hz) and Drake's bare stepping
+    of the same plant (one AdvanceTo over 10 s, inputs fixed, no rolling resistance, no logging)."""
+    for approx in ("lagged", "sap"):
+        s = DEFAULT.replace(discrete_contact_approximation=approx)
+        r = run_scenario(p, scenarios.get("straight"), duration_s=10.0, settings=s)
+        sim = Simulation(p, settings=s)
+        sim._xd[2:] = p.U0 / (p.n * p.c)
+        sim._xd_port.FixValue(sim.pc, sim._xd)
+        t0 = time.perf_counter()
+        sim.simulator.AdvanceTo(10.0)
+        bare = time.perf_counter() - t0
+        d = r.extra["drake"]
+        print(f"\n{approx}: 10 s run {d['wall_s']:.2f} s wall ({d['steps_per_second']:.0f} steps/s, build and "
+              f"settle {d['build_and_settle_wall_s']:.2f} s); bare stepping 10 s in {bare:.2f} s "
+              f"({10.0 / DEFAULT.time_step / bare:.0f} steps/s)")
+        assert d["wall_s"] < 10.0  # under real time
