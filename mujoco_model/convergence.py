@@ -52,6 +52,17 @@ RAMP_START = (1.2574, 1.2574)  # V (m/s), Omega (rad/s)
 RAMP_DURATION_S = 4.07
 
 
+RAMP_FORMER_VARIANTS: list[tuple[str, dict]] = [
+    ("timestep 2.5e-4 s", {"timestep": 2.5e-4}), ("integrator implicit", {"integrator": "implicit"}),
+    ("integrator euler", {"integrator": "euler"}), ("cone pyramidal", {"cone": "pyramidal"}),
+    ("impratio 1", {"impratio": 1.0}), ("noslip 10", {"noslip_iterations": 10}),
+    ("iterations 1000", {"iterations": 1000}), ("solref 0.004 s", {"solref": (0.004, 1.0)}),
+    ("solref 0.01 s", {"solref": (0.01, 1.0)}), ("solref dampratio 2", {"solref": (0.002, 2.0)}),
+    ("rolling none", {"rolling": "none"}), ("rolling condim6", {"rolling": "condim6"}),
+    ("wheel ellipsoid", {"wheel_geom": "ellipsoid"}), ("wheel cylinder", {"wheel_geom": "cylinder"}),
+]
+
+
 def ramp_voltages(p: Params, t: float) -> tuple[float, float]:
     return 7.2 + 1.3 * t + 0.08 * t * t, -5.55 - 1.68 * t - 0.115 * t * t
 
@@ -75,7 +86,9 @@ VARIANTS: list[tuple[str, dict]] = [
     ("solimp former (0.95, 0.99, 0.001)", {"solimp": FORMER_SOLIMP}),
     ("wheel ellipsoid", {"wheel_geom": "ellipsoid"}),
     ("wheel cylinder", {"wheel_geom": "cylinder"}),
+    ("wheel cylinder, former solimp", {"wheel_geom": "cylinder", "solimp": FORMER_SOLIMP}),
     ("rolling condim6", {"rolling": "condim6"}),
+    ("rolling condim6, former solimp", {"rolling": "condim6", "solimp": FORMER_SOLIMP}),
     ("rolling reaction on chassis", {"rolling_reaction": "chassis"}),
 ]
 
@@ -240,7 +253,17 @@ def ramp_chatter(p: Params | None = None) -> dict:
             "events": [(e.t_s, e.kind, e.data.get("wheel"), e.data.get("kind")) for e in r.events
                        if e.kind in ("saturation", "sliding_onset", "liftoff", "touchdown")],
             "penetration": float(p.r - np.median(r["z_A_m"][t < min(t_ref, t[-1]) - 0.5])),
+            # no MuJoCo contact at all for the wheel (not a logging artefact: the contact is absent)
+            "no_contact_frac": tuple(float(np.mean(r[f"ncontact{j}"][w] == 0)) for j in (1, 2)),
             "wall_s": walls[label]}
+    # the former law with one other setting changed: does any of them remove the chatter?
+    out["former_with"] = {}
+    for label, change in RAMP_FORMER_VARIANTS:
+        r = run(p, straight_line(), voltages=ramp_voltages, duration_s=RAMP_DURATION_S,
+                initial_velocity=RAMP_START, settings=MujocoSettings(solimp=FORMER_SOLIMP, **change))
+        w = r["t_s"] >= t_ref
+        out["former_with"][label] = (max(float(np.mean(r[f"N{j}_N"][w] < 0.01 * p.Ns)) for j in (1, 2)),
+                                     max(float(r[f"N{j}_N"][w].max()) for j in (1, 2)))
     return out
 
 
@@ -268,6 +291,9 @@ def measurements(p: Params | None = None) -> dict:
     dec6 = float(np.polyfit(r6["t_s"][sel], r6["V_m_s"][sel], 1)[0])
     ref6 = float(-(p.delta / p.r) * np.mean(r6["N1_N"][sel] + r6["N2_N"][sel]) / p.m)
     out["coast_condim6"] = (dec6, ref6, float(r6["N1_N"][sel].std()), float(np.ptp(r6["N1_N"][sel])))
+    r6f = run(p, straight_line(), voltages=lambda p, t: (0.0, 0.0), duration_s=1.0, initial_velocity=(1.0, 0.0),
+              actuation=False, settings=MujocoSettings(rolling="condim6", solimp=FORMER_SOLIMP))
+    out["coast_condim6_former"] = (float(r6f["N1_N"][sel].std()), float(np.ptp(r6f["N1_N"][sel])))
     # straight run against the closed form
     rs = run_scenario(p, SCENARIOS["straight"])
     K = p.n * p.c / p.r
@@ -411,7 +437,8 @@ def measurements_markdown(ms: dict) -> list[str]:
         f"-(delta/r)(N1+N2)/m = {c[1]:.6f} m/s^2 (relative difference {c[2]:+.1e}); std of N1 {c[3]:.1e} N.",
         f"* the same with condim 6 rolling friction: deceleration {c6[0]:.5f} against {c6[1]:.5f} m/s^2 "
         f"(relative difference {c6[0] / c6[1] - 1:+.1e}); std of N1 {c6[2]:.3g} N, peak-to-peak {c6[3]:.3g} N "
-        f"(static load {Params().Ns:.4g} N).",
+        f"(static load {Params().Ns:.4g} N); with the former solimp: std of N1 "
+        f"{ms['coast_condim6_former'][0]:.3g} N, peak-to-peak {ms['coast_condim6_former'][1]:.3g} N.",
         f"* straight run (U1 = U2 = U0, 5 s) against the closed form: max |dV| = {st[0]:.2e} m/s (final V "
         f"{st[1]:.4f} m/s), max |di| = {st[2]:.2e} A after 2 ms; N1 + N2 exceeds 2 Ns by up to {st[3]:.3f} N "
         f"(load transfer from the caster under traction); longitudinal creep <= {st[4]:.1e} m/s.",
@@ -449,8 +476,12 @@ def measurements_markdown(ms: dict) -> list[str]:
                      f"{v['N_at_ref'][1]:.3f} N); radius {v['radius_at_ref']:.4f} m, V Omega "
                      f"{v['VOmega_at_ref']:.3f} m/s^2; first N_k < 1 % Ns: "
                      + ("none" if v["first_low"] is None else f"t = {v['first_low']:.3f} s")
-                     + f"; events: {evs or 'none'}; penetration {v['penetration'] * 1e6:.2f} um; "
-                     f"wall {v['wall_s']:.2f} s.")
+                     + f"; events: {evs or 'none'}; rows without any MuJoCo contact of wheel 1 / 2: "
+                     f"{v['no_contact_frac'][0]:.3f} / {v['no_contact_frac'][1]:.3f}; penetration "
+                     f"{v['penetration'] * 1e6:.2f} um; wall {v['wall_s']:.2f} s.")
+    lines.append("  * the former law with one other setting changed (same window; larger of the two wheels' "
+                 "fractions of rows with N_k < 1 % Ns, largest N_k): "
+                 + "; ".join(f"{k}: {z:.3f}, {mx:.4g} N" for k, (z, mx) in rp["former_with"].items()) + ".")
     lines.append("* lift-off and roll-over (h = 0.375 m, f = 2, a = 0.05 m, U = 6 +- 2t V from 2 m/s): first "
                  "`saturation` (wheel, lateral share), first `sliding_onset` (wheel, kind, utilisation), first "
                  "`liftoff`, first row with N2 < 1 % Ns, lateral acceleration of C1 10 ms before the lift-off "
@@ -594,7 +625,7 @@ def markdown(res: dict) -> str:
                                                                                                    "impratio"))))
         + ".",
         "* Onset events in the turn (any row other than `end` and `line_lost`): "
-        + (", ".join(f"{r['name']}: {', '.join(k for k in r['events'] if k not in ('end', 'line_lost'))}"
+        + ("; ".join(f"{r['name']}: {', '.join(k for k in r['events'] if k not in ('end', 'line_lost'))}"
                      for r in rows if any(k not in ("end", "line_lost") for k in r.get("events", [])))
            or "none") + ".",
         "",
