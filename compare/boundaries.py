@@ -25,18 +25,33 @@ from compare import metrics, observed, runners
 from compare.ramp import QUASI_STATIC_FRACTION
 from diffdrive.onsets import DEFAULT as ONSETS
 
-ENGINES = ("mujoco", "drake")
+ENGINES = runners.ENGINES
+VERDICT_ENGINES = ("mujoco", "drake")  # the engines whose onsets are verdicts ("drake-sap": shown once)
 LOG_RATE_HZ = 500.0  # the engines' default log rate (mujoco_model.run, drake_model.run)
 
 
-def points(quick: bool, r: float, engines: tuple[str, ...] = ("mujoco",)) -> list[dict]:
-    """The study's ramps, one point per ramp and engine."""
+def engines_for(ramp: dict, r: float) -> tuple[str, ...]:
+    """Which engines run a ramp: MuJoCo every ramp; Drake (about 7x MuJoCo's cost) the R = 1 m ramps
+    and the lift-off family; Drake's other contact approximation ("sap") the f = 0.7, R = 1 m ramps
+    at h = r and h = 0.5 m, once each, to show how much the approximation moves an onset."""
+    out = ["mujoco"]
+    if ramp["radius"] == 1.0:
+        out.append("drake")
+        if (ramp["family"] == "boundary" and ramp["params"]["f"] == 0.7
+                and any(math.isclose(ramp["params"]["h"], h) for h in (r, 0.5))):
+            out.append("drake-sap")
+    return tuple(out)
+
+
+def points(quick: bool, r: float, engines: tuple[str, ...] | None = None) -> list[dict]:
+    """The study's ramps, one point per ramp and engine (`engines`: the same for every ramp; default
+    `engines_for` each)."""
     radii = (1.0,) if quick else (0.5, 1.0, 2.0)
     ramps = [{"family": "boundary", "params": {"h": h, "f": f}, "radius": R}
              for h in (r, 0.375, 0.5) for f in (0.4, 0.7) for R in radii]
     lift = [(0.02, 1.0)] if quick else [(0.02, 1.0), (0.02, 1.5), (0.05, 1.5)]
     ramps += [{"family": "liftoff", "params": {"h": 0.5, "f": f, "a": a}, "radius": 1.0} for a, f in lift]
-    return [{"kind": "ramp", "engine": e, **rp} for rp in ramps for e in engines]
+    return [{"kind": "ramp", "engine": e, **rp} for rp in ramps for e in (engines or engines_for(rp, r))]
 
 
 def ramp_key(point: dict) -> tuple:
@@ -136,7 +151,7 @@ def _inner_wheel(p, res, entry: dict) -> dict:
         return out
     N2 = res["N2_N"][sel]
     for key, model in (("inner_N_err_eq5_over_Ns", "5"), ("inner_N_err_ext_over_Ns", "5-ext")):
-        pred = metrics.eq5_on_mujoco_state(p, res, model)[1][sel]
+        pred = metrics.eq5_on_engine_state(p, res, model)[1][sel]
         out[key] = float(np.max(np.abs(pred - N2)) / p.Ns)
     q = np.abs(res["V_m_s"] * res["Omega_rad_s"])[sel]
     out["inner_N_min_trusted_N"] = float(N2.min())

@@ -11,8 +11,9 @@ from diffdrive.params import Params
 from diffdrive.scenarios import get
 
 # wall time per simulated second, relative to a MuJoCo run's, from `diffdrive bench` (reference
-# integrator ~0.12 s per simulated s of the s-curve, the MuJoCo runner ~0.045 s)
-SIM_COST = {"mujoco": 1.0, "analytic": 2.7, "analytic-consistent": 2.7, "drake": 20.0}
+# integrator ~0.12 s per simulated s of the s-curve, the MuJoCo runner ~0.045 s; Drake's runner
+# 6-9x MuJoCo's, docs/drake_model.md)
+SIM_COST = {"mujoco": 1.0, "analytic": 2.7, "analytic-consistent": 2.7, "drake": 7.0, "drake-sap": 7.0}
 RUNS_PER_DELTA_POINT = 2  # the U0 recalibration's usual number of runs (compare.delta_sweep)
 
 

@@ -1,6 +1,6 @@
-"""Agreement metrics between a MuJoCo run and the reduced model.
+"""Agreement metrics between a contact engine's run (MuJoCo, Drake) and the reduced model.
 
-Eq. (5) is judged two ways: on MuJoCo's *own* measured state (V, Omega, Vdot, Omegadot put into
+Eq. (5) is judged two ways: on the engine's *own* measured state (V, Omega, Vdot, Omegadot put into
 eq. 5 — this isolates the formula from any drift of the trajectory) and against the analytic
 model's own run of the same scenario (formula and trajectory together).
 """
@@ -15,7 +15,7 @@ from analytic import extended
 from diffdrive.params import Params
 from diffdrive.results import RunResult
 
-# Savitzky-Golay differentiation of MuJoCo's logged V and Omega (500 Hz): a 41-sample (80 ms)
+# Savitzky-Golay differentiation of an engine's logged V and Omega (500 Hz): a 41-sample (80 ms)
 # cubic window removes the contact solver's step-to-step noise but passes the step-steer transient
 # (yaw time constant J / D ~ 1 s)
 SG_WINDOW = 41
@@ -31,16 +31,16 @@ def derivative(t: np.ndarray, x: np.ndarray) -> np.ndarray:
     return savgol_filter(x, window, SG_ORDER, deriv=1, delta=dt)
 
 
-def mujoco_state(res: RunResult) -> dict[str, np.ndarray]:
-    """V, Omega and their rates from a MuJoCo run (rates by differentiation)."""
+def engine_state(res: RunResult) -> dict[str, np.ndarray]:
+    """V, Omega and their rates from an engine's run (rates by differentiation)."""
     t = res["t_s"]
     return {"t": t, "V": res["V_m_s"], "Omega": res["Omega_rad_s"],
             "Vdot": derivative(t, res["V_m_s"]), "Omegadot": derivative(t, res["Omega_rad_s"])}
 
 
-def eq5_on_mujoco_state(p: Params, res: RunResult, model: str = "5") -> tuple[np.ndarray, np.ndarray]:
-    """N1, N2 predicted from MuJoCo's own state: by eq. (5) (`model` "5") or by 5-ext."""
-    s = mujoco_state(res)
+def eq5_on_engine_state(p: Params, res: RunResult, model: str = "5") -> tuple[np.ndarray, np.ndarray]:
+    """N1, N2 predicted from the engine's own state: by eq. (5) (`model` "5") or by 5-ext."""
+    s = engine_state(res)
     if model == "5":
         return eq.normal_forces(p, s["V"], s["Omega"], s["Omegadot"])
     N1, N2, _ = extended.normal_forces_ext(p, s["V"], s["Omega"], s["Vdot"], s["Omegadot"])

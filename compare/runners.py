@@ -13,28 +13,35 @@ from diffdrive.params import Params
 from diffdrive.results import RunResult
 from diffdrive.scenarios import Scenario, get
 from drake_model.run import run as run_drake
+from drake_model.settings import DEFAULT as DRAKE_DEFAULT
 from mujoco_model.run import run as run_mujoco  # imported here: forked sweep workers inherit its compiled kernel
 
 ANALYTIC_MODELS = {"analytic": "as_printed", "analytic-consistent": "consistent"}
 
 
+# the contact engines the study can run, and the settings they run with: "drake" is Drake with its
+# default ("lagged") contact approximation, "drake-sap" the same plant with the "sap" approximation
+ENGINE_SETTINGS = {"mujoco": None, "drake": None,
+                   "drake-sap": DRAKE_DEFAULT.replace(discrete_contact_approximation="sap")}
+ENGINES = tuple(ENGINE_SETTINGS)
+
+
 def run(model: str, p: Params, scenario: Scenario, duration_s: float | None = None) -> RunResult:
-    """`model` is "mujoco", "drake", "analytic" (eq. 3 as printed) or "analytic-consistent"."""
+    """`model` is a contact engine of ENGINES ("mujoco", "drake", "drake-sap"), "analytic" (eq. 3 as
+    printed) or "analytic-consistent"."""
     if model in ANALYTIC_MODELS:
         res = simulate(p.replace(gyroscopic=ANALYTIC_MODELS[model]), scenario, duration_s)
         res.model = model
         return res
-    if model == "mujoco":
-        return run_mujoco(p, scenario.path, voltages=scenario.open_loop,
-                          duration_s=scenario.duration_s if duration_s is None else duration_s,
-                          x_stop=scenario.x_stop, start=scenario.start,
-                          initial_velocity=scenario.initial_velocity, name=scenario.name)
-    if model == "drake":
-        return run_drake(p, scenario.path, voltages=scenario.open_loop,
-                         duration_s=scenario.duration_s if duration_s is None else duration_s,
-                         x_stop=scenario.x_stop, start=scenario.start,
-                         initial_velocity=scenario.initial_velocity, name=scenario.name)
-    raise UserError(f"unknown model {model!r}")
+    if model not in ENGINE_SETTINGS:
+        raise UserError(f"unknown model {model!r}; known: {', '.join((*ENGINES, *ANALYTIC_MODELS))}")
+    engine = run_mujoco if model == "mujoco" else run_drake
+    res = engine(p, scenario.path, voltages=scenario.open_loop,
+                 duration_s=scenario.duration_s if duration_s is None else duration_s,
+                 x_stop=scenario.x_stop, start=scenario.start, initial_velocity=scenario.initial_velocity,
+                 name=scenario.name, settings=ENGINE_SETTINGS[model])
+    res.model = model
+    return res
 
 
 def named(point: dict) -> RunResult:
@@ -46,9 +53,10 @@ def named(point: dict) -> RunResult:
 # a ramp starts at this fraction of its first predicted onset (every wheel rolls well inside its
 # friction circle there, so the onset detector can measure the contacts' creep) and ends at
 # RAMP_END_FACTOR times the determinate limit or the 5-ext lift-off, whichever is first: beyond it no
-# engine can hold the turn, and what follows the sliding onset is not judged (compare.observed)
+# engine can hold the turn (every engine's sliding onset is within 1.3 % of it: docs/validation.md),
+# and what follows the sliding onset is not judged (compare.observed)
 RAMP_START_FRACTION = 0.6
-RAMP_END_FACTOR = 1.15
+RAMP_END_FACTOR = 1.06
 
 
 def ramp_for(p: Params, radius: float) -> tuple[Ramp, dict]:

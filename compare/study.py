@@ -24,15 +24,23 @@ import pandas as pd
 from compare import boundaries, delta_sweep, metrics, runners
 from compare.costs import point_cost
 from compare.executor import run_points
-from compare.tolerances import EQ5_MAX_TOL, EQ5_RMS_TOL, ONSET_RATIO_TOL
+from compare.tolerances import EQ5_MAX_TOL, EQ5_RMS_TOL, ONSET_RATIO_TOL, cross_engine, engines_agree
 from diffdrive.errors import UserError
 from diffdrive.params import Params
 from diffdrive.results import RunResult, atomic_dir, json_ready, versions
 from diffdrive.scenarios import get
 
-RUN_SCENARIOS = ("static", "step-steer", "s-curve")
-RAMP_ENGINES = ("mujoco",)  # the engines that run every ramp
-MODELS = ("mujoco", "analytic", "analytic-consistent")
+# which models run which scenario: MuJoCo and the reduced model in both readings of eq. (3) the
+# paper's runs; Drake, the second engine, the runs the cross-engine tolerance (static, straight) and
+# eq. (5)'s step-steer check need (it costs about 7x MuJoCo)
+SCENARIO_MODELS = {
+    "static": ("mujoco", "drake", "analytic"),
+    "straight": ("mujoco", "drake"),
+    "step-steer": ("mujoco", "drake", "analytic", "analytic-consistent"),
+    "s-curve": ("mujoco", "analytic", "analytic-consistent"),
+}
+MODELS = ("mujoco", "analytic", "analytic-consistent")  # the delta sweep's models
+ENGINES = ("mujoco", "drake")  # the engines whose verdicts are compared (confirmed where both agree)
 EQ5_SCENARIOS = ("step-steer", "s-curve")
 SETTLE_S = 0.1  # s: rows before this are left out of the eq. (5) metrics (the start transient)
 
@@ -65,8 +73,7 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
     t_start = time.perf_counter()
     mode = "quick" if quick else "full"
     print(f"diffdrive study ({mode}, {jobs} job(s)) -> {out_dir}", file=sys.stderr, flush=True)
-    stage1 = [{"kind": "run", "scenario": s, "model": m} for s in RUN_SCENARIOS for m in MODELS
-              if not (s == "static" and m == "analytic-consistent")]
+    stage1 = [{"kind": "run", "scenario": s, "model": m} for s, models in SCENARIO_MODELS.items() for m in models]
     pool = {"executor": executor, "scheduler": scheduler}
     runs = run_points(_work, stage1, jobs, "runs", _describe, cost=point_cost, **pool)
     by = {(o.point["scenario"], o.point["model"]): o.value for o in runs if o.ok}
@@ -76,21 +83,31 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
     T_target = metrics.traversal_time(ref, ref["x_m"][-1])
     stage2 = [{"kind": "delta", "model": m, "delta": f * p.delta, "T_target": T_target}
               for f in delta_sweep.factors(quick) for m in MODELS]
-    stage2 += boundaries.points(quick, p.r, RAMP_ENGINES)
+    stage2 += boundaries.points(quick, p.r)
     sweeps = run_points(_work, stage2, jobs, "sweeps", _describe, cost=point_cost, **pool)
     failures = [{"point": o.point, "error": o.error} for o in runs + sweeps if not o.ok]
 
     verdicts, gyro, trajectory, eq5_rows, eq5_series = [], [], [], [], {}
     for scenario in EQ5_SCENARIOS:
-        m, a, c = (by.get((scenario, k)) for k in MODELS)
-        if m is None or a is None or c is None:
+        a, c = by.get((scenario, "analytic")), by.get((scenario, "analytic-consistent"))
+        if a is None or c is None:
             continue
-        eq5_rows += _eq5(p, scenario, m, a, verdicts)
-        eq5_series[scenario] = eq5_on_state_table(p, m)
+        for engine in ENGINES:
+            m = by.get((scenario, engine))
+            if m is not None:
+                eq5_rows += _eq5(p, scenario, m, a, verdicts, engine)
+                eq5_series[(scenario, engine)] = eq5_on_state_table(p, m)
+        m = by.get((scenario, "mujoco"))
+        if m is None:
+            continue
         gyro += _gyroscopic(scenario, m, a, c)
         x_stop = get(scenario).x_stop
         trajectory.append({"scenario": scenario, **{f"{k}_vs_mujoco": metrics.trajectory_metrics(m, r, x_stop)
                                                      for k, r in (("analytic", a), ("analytic-consistent", c))}})
+    tolerances = {}
+    if all((s, e) in by for s in ("static", "straight") for e in ENGINES):
+        tolerances["cross_engine"] = cross_engine(p, {e: by[("static", e)] for e in ENGINES},
+                                                  {e: by[("straight", e)] for e in ENGINES})
     delta_rows = [o.value for o in sweeps if o.ok and o.point["kind"] == "delta"]
     ramps = [(o.point, o.value) for o in sweeps if o.ok and o.point["kind"] == "ramp"]
     boundary_rows = boundaries.merge(ramps)
@@ -101,6 +118,7 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
         series_files[(i, v["engine"])] = f"ramps/ramp{i:02d}_{v['engine']}.parquet"
         boundary_rows[i]["engines"][v["engine"]]["series_file"] = series_files[(i, v["engine"])]
     verdicts += _onset_verdicts(boundary_rows)
+    _confirm(verdicts, tolerances.get("cross_engine"))
     ext_curves = extended_curves(p, boundary_rows)
     summary = {
         "mode": mode,
@@ -110,10 +128,16 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
         "gyroscopic": gyro,
         "trajectory": trajectory,
         "delta_sweep": delta_rows,
+        "tolerances": tolerances,
         "failures": failures,
         "params": p.to_dict(),
         "mujoco_settings": next((r.extra.get("mujoco_settings") for (s, mdl), r in by.items() if mdl == "mujoco"),
                                 None),
+        "drake_settings": {e: runners.ENGINE_SETTINGS[e].to_dict() if runners.ENGINE_SETTINGS[e] else
+                           next((r.extra.get("drake_settings") for (s, mdl), r in by.items() if mdl == e), None)
+                           for e in ("drake", "drake-sap")},
+        "onset_settings": next((r.extra.get("onset_settings") for r in by.values() if "onset_settings" in r.extra),
+                               None),
         "versions": versions(),
         "command": command,
         "wall_s": None,
@@ -121,8 +145,8 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
     with atomic_dir(out_dir) as tmp:
         for (scenario, model), res in by.items():
             res.write(tmp / "runs" / scenario / model)
-        for scenario, table in eq5_series.items():
-            table.to_parquet(tmp / "runs" / scenario / "eq5_on_mujoco_state.parquet", index=False)
+        for (scenario, engine), table in eq5_series.items():
+            table.to_parquet(tmp / "runs" / scenario / f"eq5_on_{engine}_state.parquet", index=False)
         tables = {"verdicts": pd.DataFrame(verdicts), "eq5": pd.DataFrame(eq5_rows),
                   "gyroscopic": pd.DataFrame(gyro), "delta_sweep": pd.DataFrame(delta_rows),
                   "boundaries": _flat_boundaries(boundary_rows),
@@ -250,33 +274,50 @@ def _onset_errata(rows: list[dict]) -> list[dict]:
 def _verdict(equation, scenario, metric, value, tolerance, unit, passed=None, engine="mujoco") -> dict:
     ok = (abs(value) <= tolerance) if passed is None else passed
     return {"equation": equation, "engine": engine, "scenario": scenario, "metric": metric, "value": float(value),
-            "tolerance": float(tolerance), "unit": unit, "passed": bool(ok)}
+            "tolerance": float(tolerance), "unit": unit, "passed": bool(ok), "confirmed": None}
 
 
-def _eq5(p: Params, scenario: str, m: RunResult, a: RunResult, verdicts: list) -> list[dict]:
-    """Eq. (5) and 5-ext on MuJoCo's own state, and eq. (5) as the analytic run has it."""
+def _eq5(p: Params, scenario: str, m: RunResult, a: RunResult, verdicts: list, engine: str) -> list[dict]:
+    """Eq. (5) and 5-ext on the engine's own state, and eq. (5) as the analytic run has it."""
     mask = m.t > SETTLE_S
     meas = (m["N1_N"], m["N2_N"])
     rows = []
     for eqn, label in (("5", "5"), ("5-ext", "5-ext")):
-        err = metrics.force_errors(p, metrics.eq5_on_mujoco_state(p, m, label), meas, mask)
-        rows.append({"scenario": scenario, "equation": eqn, "against": "mujoco_state", **err})
-        verdicts.append(_verdict(eqn, scenario, "N_rms_over_Ns", err["N_rms_over_Ns"], EQ5_RMS_TOL, "1"))
-        verdicts.append(_verdict(eqn, scenario, "N_max_over_Ns", err["N_max_over_Ns"], EQ5_MAX_TOL, "1"))
+        err = metrics.force_errors(p, metrics.eq5_on_engine_state(p, m, label), meas, mask)
+        rows.append({"scenario": scenario, "engine": engine, "equation": eqn, "against": "engine_state", **err})
+        verdicts.append(_verdict(eqn, scenario, "N_rms_over_Ns", err["N_rms_over_Ns"], EQ5_RMS_TOL, "1",
+                                 engine=engine))
+        verdicts.append(_verdict(eqn, scenario, "N_max_over_Ns", err["N_max_over_Ns"], EQ5_MAX_TOL, "1",
+                                 engine=engine))
     run_pred = (metrics.on_grid(a, "N1_N", m.t), metrics.on_grid(a, "N2_N", m.t))
     err = metrics.force_errors(p, run_pred, meas, mask)
-    rows.append({"scenario": scenario, "equation": "5", "against": "analytic_run", **err})
-    verdicts.append(_verdict("5", scenario, "N_rms_over_Ns_run", err["N_rms_over_Ns"], EQ5_RMS_TOL, "1"))
+    rows.append({"scenario": scenario, "engine": engine, "equation": "5", "against": "analytic_run", **err})
+    verdicts.append(_verdict("5", scenario, "N_rms_over_Ns_run", err["N_rms_over_Ns"], EQ5_RMS_TOL, "1",
+                             engine=engine))
     return rows
+
+
+def _confirm(verdicts: list[dict], cross: dict | None) -> None:
+    """Mark each verdict ``confirmed``: True where both engines judged the same question and agree
+    (`compare.tolerances.engines_agree` with the measured cross-engine tolerance), False where both
+    did and disagree, None where one engine alone did."""
+    by_question: dict[tuple, dict[str, dict]] = {}
+    for v in verdicts:
+        by_question.setdefault((v["equation"], v["scenario"], v["metric"]), {})[v["engine"]] = v
+    for group in by_question.values():
+        both = all(e in group for e in ENGINES)
+        ok = both and cross is not None and engines_agree(group[ENGINES[0]], group[ENGINES[1]], cross["value"])
+        for v in group.values():
+            v["confirmed"] = ok if both else None
 
 
 def eq5_on_state_table(p: Params, m: RunResult) -> pd.DataFrame:
     """Eq. (5) and 5-ext evaluated on MuJoCo's own state, beside MuJoCo's measured N (for plots
     and recordings): columns t_s, Omegadot_rad_s2, N1_mujoco_N, N2_mujoco_N, N1_eq5_N, N2_eq5_N,
     N1_ext_N, N2_ext_N."""
-    state = metrics.mujoco_state(m)
-    N5 = metrics.eq5_on_mujoco_state(p, m, "5")
-    Next = metrics.eq5_on_mujoco_state(p, m, "5-ext")
+    state = metrics.engine_state(m)
+    N5 = metrics.eq5_on_engine_state(p, m, "5")
+    Next = metrics.eq5_on_engine_state(p, m, "5-ext")
     return pd.DataFrame({"t_s": m.t, "Omegadot_rad_s2": state["Omegadot"], "N1_mujoco_N": m["N1_N"],
                          "N2_mujoco_N": m["N2_N"], "N1_eq5_N": N5[0], "N2_eq5_N": N5[1],
                          "N1_ext_N": Next[0], "N2_ext_N": Next[1]})
@@ -323,6 +364,8 @@ def _onset_verdicts(rows: list[dict]) -> list[dict]:
     for r in rows:
         where = ramp_label(r)
         for engine, e in r["engines"].items():
+            if engine not in boundaries.VERDICT_ENGINES:
+                continue
             obs = e["sliding_onset_VOmega"] if e["sliding_onset_kind"] != "liftoff" else None
             if obs is not None:
                 tol = r["onset_resolution"] + (e["sliding_onset_threshold_spread"] or 0.0)

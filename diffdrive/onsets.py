@@ -256,3 +256,15 @@ def _sliding_event(t, x, k, v, th, over, util, s: OnsetSettings) -> Event:
                   "sliding_long_m_s": excess[0], "sliding_lat_m_s": excess[1],
                   "threshold_long_m_s": float(th[0][i0]), "threshold_lat_m_s": float(th[1][i0]),
                   "utilisation": float(util[i0])})
+
+
+def attach(p: Params, columns: dict, extra: dict, s: OnsetSettings = DEFAULT) -> list[Event]:
+    """What every engine's run does with its contact columns: `detect`, add the state columns
+    (``lifted{k}``, ``saturated{k}``, ``sliding{k}``) to `columns`, record the thresholds and the
+    measured creep compliances in `extra` (``onset_settings``, ``creep_compliance``), and return
+    the events."""
+    found = detect(p, columns, s)
+    columns.update(found.states)
+    extra["onset_settings"] = s.to_dict()
+    extra["creep_compliance"] = found.creep  # m/s per N, the sliding threshold's reference
+    return list(found.events)

@@ -29,7 +29,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from diffdrive import controller, sensor
+from diffdrive import controller, onsets, sensor
 from diffdrive.errors import UserError
 from diffdrive.params import Params
 from diffdrive.path import Path
@@ -385,6 +385,7 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
         },
     }
     columns, events = _columns(p, sim, path, buf[:nrow], readings, closed)
+    events += onsets.attach(p, columns, extra)  # lift-off, saturation, sliding: the shared definitions
     events.append(Event(float(columns["t_s"][-1]), "end", end_detail))
     events.sort(key=lambda e: e.t_s)
     return RunResult(name, "drake", p, columns, events, extra)

@@ -431,7 +431,6 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     wall = _time.perf_counter() - wall_settled
     extra = {
         "mujoco_settings": s.to_dict(),
-        "onset_settings": onsets.DEFAULT.to_dict(),
         "mujoco": {
             "timestep_s": s.timestep, "steps_per_control_tick": sim.nstep, "control_rate_hz": p.control_rate,
             "log_rate_hz": p.control_rate / every, "steps": sim.steps, "wall_s": wall,
@@ -442,8 +441,8 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     if not record:
         return RunResult(name, "mujoco", p, {"t_s": np.array([sim.t])}, [Event(sim.t, "end", end_detail)], extra)
     raw = buf[:nrow]
-    columns, events, found = _columns(p, sim, path, raw, readings, voltages is None)
-    extra["creep_compliance"] = found.creep  # m/s per N, the sliding threshold's reference
+    columns, events = _columns(p, sim, path, raw, readings, voltages is None)
+    events += onsets.attach(p, columns, extra)  # lift-off, saturation, sliding: the shared definitions
     events.append(Event(float(columns["t_s"][-1]), "end", end_detail))
     events.sort(key=lambda e: e.t_s)
     return RunResult(name, "mujoco", p, columns, events, extra)
@@ -556,9 +555,7 @@ def _columns(p: Params, sim: Simulation, path: Path, raw: np.ndarray, readings, 
     cols["vslip_long1_m_s"], cols["vslip_lat1_m_s"] = vlong[0], vlat[0]
     cols["vslip_long2_m_s"], cols["vslip_lat2_m_s"] = vlong[1], vlat[1]
     cols["roll_rad"], cols["pitch_rad"] = roll, pitch
-    found = onsets.detect(p, cols)  # lift-off, saturation, sliding: the shared definitions
-    cols.update(found.states)
-    events = list(found.events)
+    events: list[Event] = []
     cols["ncontact1"], cols["ncontact2"] = contact(0)[0], contact(1)[0]  # MuJoCo contacts per wheel
     cols["z_A_m"] = qpos[:, 2]
     # lateral (y1) acceleration of C1, horizontal body frame
@@ -569,5 +566,5 @@ def _columns(p: Params, sim: Simulation, path: Path, raw: np.ndarray, readings, 
     cols["line_lost"] = lost.astype(float)
     for i in np.flatnonzero(lost & ~np.concatenate(([False], lost[:-1]))):
         events.append(Event(float(t[i]), "line_lost", f"|Delta_raw| > sensor half-width {p.sensor_halfwidth:g} m"))
-    return cols, events, found
+    return cols, events
 

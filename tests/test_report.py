@@ -55,11 +55,13 @@ def test_not_a_study_folder(tmp_path):
 def test_study_recordings_open(study):
     out, _ = study
     files = sorted((out / "recordings").glob("*.rrd"))
-    assert {f.stem for f in files} == {"static", "step-steer", "s-curve", "boundary-map"}
+    assert {f.stem for f in files} == {"static", "straight", "step-steer", "s-curve", "boundary-map"}
     reader = RrdReader(out / "recordings" / "s-curve.rrd")
     entities = {chunk.entity_path for chunk in reader.stream()}
     assert {"/mujoco/N/N1", "/analytic/N/N1", "/eq5_on_mujoco_state/N1_eq5"} <= entities
     assert reader.blueprints()
+    steer = {chunk.entity_path for chunk in RrdReader(out / "recordings" / "step-steer.rrd").stream()}
+    assert {"/mujoco/N/N1", "/drake/N/N1", "/world/drake/robot"} <= steer  # both engines, one timeline
 
 
 def test_summary_is_strict_json(study):

@@ -30,10 +30,11 @@ def test_outputs_and_summary_keys(study):
     for key in ("verdicts", "boundaries", "gyroscopic", "params", "mujoco_settings", "versions", "command"):
         assert key in on_disk
     for v in on_disk["verdicts"]:
-        assert set(v) == {"equation", "engine", "scenario", "metric", "value", "tolerance", "unit", "passed"}
+        assert set(v) == {"equation", "engine", "scenario", "metric", "value", "tolerance", "unit", "passed",
+                          "confirmed"}
     for b in on_disk["boundaries"]:
         assert {"limit_VOmega", "limit_binding", "equal_split_VOmega", "proportional_split_VOmega"} <= set(b)
-        assert "mujoco" in b["engines"]
+        assert "mujoco" in b["engines"] and ("drake" in b["engines"]) == (b["radius_m"] == 1.0)
         for entry in b["engines"].values():
             assert ENGINE_KEYS <= set(entry)
             assert entry["sliding_onset_kind"] in ("longitudinal", "lateral", "combined", "liftoff", "none")
@@ -47,11 +48,16 @@ def test_outputs_and_summary_keys(study):
     assert {"5", "5-ext", "8", "turn-limit", "13", "13-ext"} <= {v["equation"] for v in summary["verdicts"]}
 
 
-def test_extended_normal_forces_agree_with_mujoco(study):
+def test_extended_normal_forces_agree_with_both_engines(study):
+    """5-ext follows MuJoCo on both scenarios and Drake on step-steer (rms and max), and the two
+    engines confirm each other's eq. (5) verdicts."""
     _, summary = study
     ext = _verdicts(summary, "5-ext")
-    on_scenarios = [v for v in ext if v["scenario"] in ("step-steer", "s-curve")]
-    assert len(on_scenarios) == 4 and all(v["passed"] for v in ext), ext
+    on_scenarios = [(v["engine"], v["scenario"]) for v in ext if v["scenario"] in ("step-steer", "s-curve")]
+    assert sorted(set(on_scenarios)) == [("drake", "step-steer"), ("mujoco", "s-curve"), ("mujoco", "step-steer")]
+    assert all(v["passed"] for v in ext), ext
+    steer = [v for v in summary["verdicts"] if v["scenario"] == "step-steer"]
+    assert steer and all(v["confirmed"] for v in steer), steer
 
 
 def test_extended_liftoff_agrees_with_mujoco(study):
@@ -65,15 +71,17 @@ def _ramp(summary, h, f):
                 and b["f"] == pytest.approx(f) and b["radius_m"] == 1.0)
 
 
+@pytest.mark.parametrize("engine", ["mujoco", "drake", "drake-sap"])
 @pytest.mark.parametrize(("h", "binding", "mode"), [(0.075, "lateral_capacity", "both_wheels"),
                                                     (0.5, "inner_traction", "one_wheel")])
-def test_sliding_onset_at_the_determinate_limit(study, h, binding, mode):
-    """h = r and h = 0.5 m, f = 0.7, R = 1 m: MuJoCo's sliding onset is the determinate limit within
-    the ramp's resolution plus the detector's threshold spread (both measured on the ramp, not on
-    the residual), and it slides the way the binding constraint predicts (inner wheel 2 first)."""
+def test_sliding_onset_at_the_determinate_limit(study, engine, h, binding, mode):
+    """h = r and h = 0.5 m, f = 0.7, R = 1 m, in MuJoCo and in Drake with both of its contact
+    approximations: the sliding onset is the determinate limit within the ramp's resolution plus
+    the detector's threshold spread (both measured on the ramp, not on the residual), and it slides
+    the way the binding constraint predicts (inner wheel 2 first)."""
     _, summary = study
     b = _ramp(summary, h, 0.7)
-    e = b["engines"]["mujoco"]
+    e = b["engines"][engine]
     tol = b["onset_resolution"] + e["sliding_onset_threshold_spread"]
     assert 0 < tol < 0.05, b  # a resolution, not a catch-all
     assert e["sliding_onset_VOmega"] / b["limit_VOmega"] == pytest.approx(1.0, abs=tol), (b, e)
@@ -91,15 +99,34 @@ def test_paper_eq8_verdicts_pinned(study):
     assert not any(v["passed"] for v in _verdicts(summary, "8"))
 
 
-def test_first_saturation_inside_the_band(study):
-    """The solver-dependent first saturation lies in the band of the equal and proportional splits
-    (with the ramp's resolution at each end)."""
+def test_two_engines_confirm_the_onset_verdicts(study):
+    """Every onset verdict both engines judged is confirmed: same pass/fail, values within the
+    measured cross-engine tolerance plus each one's resolution; that tolerance comes from the static
+    and straight runs (where the lateral split is not in play) and is small."""
     _, summary = study
-    for b in summary["boundaries"]:
-        e = b["engines"]["mujoco"]
-        lo, hi = sorted((b["equal_split_VOmega"], b["proportional_split_VOmega"]))
-        tol = b["onset_resolution"]
-        assert lo * (1 - tol) <= e["first_saturation_VOmega"] <= hi * (1 + tol), (b, e)
+    cross = summary["tolerances"]["cross_engine"]
+    assert 0 < cross["value"] < 1e-3 and {c["name"] for c in cross["components"]} >= {"static N1", "straight V"}
+    both = [v for v in summary["verdicts"] if v["metric"] in ("onset_ratio", "binding_matches")
+            and v["equation"] in ("8", "turn-limit")]
+    assert {v["engine"] for v in both} == {"mujoco", "drake"}
+    assert all(v["confirmed"] for v in both), [v for v in both if not v["confirmed"]]
+
+
+def test_first_saturation_is_the_solvers_choice(study):
+    """Where the first wheel reaches its friction circle depends on how the contact solver splits
+    the lateral force, which rigid-body mechanics leaves open: on the same ramp (h = r, f = 0.7,
+    R = 1 m) Drake's "sap" splits it equally (first saturation at the equal-split prediction),
+    MuJoCo between equal and load-proportional, Drake's "lagged" beyond proportional (the outer
+    wheel takes more than its load share) — while all three slide at the determinate limit
+    (test_sliding_onset_at_the_determinate_limit). None saturates after the limit."""
+    _, summary = study
+    b = _ramp(summary, 0.075, 0.7)
+    tol = b["onset_resolution"]
+    sat = {e: b["engines"][e]["first_saturation_VOmega"] for e in ("mujoco", "drake", "drake-sap")}
+    assert sat["drake-sap"] == pytest.approx(b["equal_split_VOmega"], rel=tol)
+    assert b["equal_split_VOmega"] * (1 + tol) < sat["mujoco"] < b["proportional_split_VOmega"] * (1 - tol)
+    assert b["proportional_split_VOmega"] * (1 + tol) < sat["drake"] <= b["limit_VOmega"] * (1 + tol)
+    assert b["engines"]["drake-sap"]["first_saturation_lateral_share"] == pytest.approx(0.5, abs=0.01)
 
 
 def test_gyroscopic_terms_consistent_reading_matches_mujoco(study):
