@@ -31,7 +31,9 @@ MODEL_STYLE = {"mujoco": ("MuJoCo contact model", "k", "-"),
                "analytic": ("reduced model, eq. (3) as printed", "tab:blue", "--"),
                "analytic-consistent": ("reduced model, consistent eq. (3)", "tab:orange", ":")}
 KIND_MARKER = {"longitudinal": "s", "lateral": "o", "combined": "D", "liftoff": "^"}
-ENGINE_STYLE = {"mujoco": ("MuJoCo", False), "drake": ("Drake", True)}  # label, filled markers
+# label, filled markers, marker size
+ENGINE_STYLE = {"mujoco": ("MuJoCo", False, 80), "drake": ("Drake (lagged)", True, 45),
+                "drake-sap": ("Drake (sap)", True, 15)}
 README_BEGIN, README_END = "<!-- report:begin -->", "<!-- report:end -->"
 
 
@@ -236,7 +238,7 @@ def fig_boundaries(tables, out: Path) -> Path | None:
                         np.concatenate([lo["Omega_rad_s"], hi["Omega_rad_s"][::-1]]), color=c, alpha=0.15, lw=0,
                         label=f"first saturation band (solver-dependent), h = {h:g} m")
         for engine in _engines(g):
-            label, filled = ENGINE_STYLE[engine]
+            label, filled, size = ENGINE_STYLE[engine]
             for kind, marker in KIND_MARKER.items():
                 sel = g[g[f"{engine}_sliding_onset_kind"] == kind]
                 if not len(sel):
@@ -244,7 +246,7 @@ def fig_boundaries(tables, out: Path) -> Path | None:
                 R = sel[f"{engine}_sliding_onset_radius_m"].fillna(sel["radius_m"])
                 Vo = np.sqrt(sel[f"{engine}_sliding_onset_VOmega"] * R)
                 colors = [h_colors[h] for h in sel["h_m"]]
-                ax.scatter(Vo, Vo / R, marker=marker, s=55 if filled else 80, zorder=5, linewidths=1.3,
+                ax.scatter(Vo, Vo / R, marker=marker, s=size, zorder=5, linewidths=1.3,
                            facecolor=colors if filled else "none", edgecolor=colors,
                            label=f"{label} sliding onset: {kind}")
         ax.set_xlim(0, 4.5)
@@ -309,16 +311,21 @@ def build_report(study: Path, readme: Path | None = None) -> dict:
             "eq5": fig_eq5(study, figdir), "steer": fig_step_steer(runs, figdir)}
     doc = Doc()
     v = tables["verdicts"]
-    doc.h(1, "Validation of the Bartenev-Yatsun-Al-Ezzi (2011) reduced model against a MuJoCo contact model")
+    doc.h(1, "Validation of the Bartenev-Yatsun-Al-Ezzi (2011) reduced model against MuJoCo and Drake contact models")
     doc.p(f"Study mode: **{summary.get('mode')}**. Regenerate with `{summary.get('command')}`; rebuild this report "
           f"from the study folder with `diffdrive report {study}`. Study wall time: {summary.get('wall_s', 0):.0f} s.")
     doc.h(2, "Headline verdicts")
     doc.table(headline(v))
-    doc.p("Eq. (5) is judged on MuJoCo's own measured state (V, Omega and their rates put into eq. 5), so a drift of "
-          "the trajectory cannot hide or fake an error. Tolerances are the cross-check's own resolution "
-          "(compare/tolerances.py). Equations marked `-ext` are our extended criteria (analytic/extended.py): "
-          "eq. (5) plus longitudinal load transfer, the rolling-resistance lever, the pitch moment of yawing and "
-          "wheel-spin gyroscopics; eq. (8) per wheel with its traction force and an equal lateral split.")
+    doc.p("Each verdict is computed per contact engine (MuJoCo; Drake with its lagged contact approximation). "
+          "`confirmed` counts the verdicts where both engines judged the same question and agree: same pass/fail "
+          "and values within the cross-engine tolerance measured on the static and straight runs plus each one's "
+          "own resolution. Eq. (5) is judged on the engine's own measured state (V, Omega and their rates put "
+          "into eq. 5), so a drift of the trajectory cannot hide or fake an error. Equations marked `-ext` are "
+          "our extended criteria (analytic/extended.py: eq. 5 plus longitudinal load transfer, the "
+          "rolling-resistance lever, the pitch moment of yawing and wheel-spin gyroscopics); `turn-limit` is the "
+          "determinate turn limit (analytic/turn_limit.py) against the engine's sliding onset. Onset tolerances "
+          "are each ramp's own resolution (the detector's timing on the ramp, the quasi-static load bound, the "
+          "onset's move when the detector's threshold is halved or doubled).")
     doc.h(2, "Fig. 3 and Fig. 4: the paper's S-curve run")
     traj = {t["scenario"]: t for t in summary.get("trajectory", [])}.get("s-curve", {})
     dev = [traj[k]["C5_deviation_max_m"] for k in ("analytic_vs_mujoco", "analytic-consistent_vs_mujoco") if k in traj]
@@ -390,9 +397,20 @@ def build_report(study: Path, readme: Path | None = None) -> dict:
     doc.h(2, "Inputs and versions")
     doc.table(pd.DataFrame([{"parameter": k, "value": val} for k, val in summary["params"].items()]))
     doc.table(pd.DataFrame(get("s-curve").path.describe()))
-    if summary.get("mujoco_settings"):
-        settings = summary["mujoco_settings"].items()
-        doc.table(pd.DataFrame([{"MuJoCo setting": k, "value": str(val)} for k, val in settings]))
+    if summary.get("tolerances"):
+        doc.h(3, "Measured tolerances")
+        doc.table(pd.DataFrame([{"tolerance": name, "component": c["name"], "value": c["value"], "unit": c["unit"],
+                                 "source": c["source"]} for name, t in summary["tolerances"].items()
+                                for c in t["components"]]))
+    for key, title in (("onset_settings", "Onset definitions (diffdrive/onsets.py)"),
+                       ("mujoco_settings", "MuJoCo settings")):
+        if summary.get(key):
+            doc.h(3, title)
+            doc.table(pd.DataFrame([{"setting": k, "value": str(val)} for k, val in summary[key].items()]))
+    for engine, settings in (summary.get("drake_settings") or {}).items():
+        if settings:
+            doc.h(3, f"{ENGINE_STYLE.get(engine, (engine,))[0]} settings")
+            doc.table(pd.DataFrame([{"setting": k, "value": str(val)} for k, val in settings.items()]))
     doc.table(pd.DataFrame([{"package": k, "version": val} for k, val in summary["versions"].items()]))
     if summary.get("failures"):
         doc.h(2, "Failed points")
@@ -407,21 +425,31 @@ def build_report(study: Path, readme: Path | None = None) -> dict:
 
 
 def headline(v: pd.DataFrame) -> pd.DataFrame:
-    """One row per (equation, metric, engine): how many cases pass, the range of values and of
-    tolerances (onset tolerances are per ramp)."""
+    """One row per (equation, metric), the engines side by side: for each engine the cases passed
+    and the range of values; the range of tolerances (onset tolerances are per ramp); and how many
+    of the questions both engines judged they confirm."""
     if v.empty:
         return v
+    v = v.assign(engine=v["engine"] if "engine" in v.columns else "mujoco")
+    if "confirmed" not in v.columns:
+        v = v.assign(confirmed=None)
+    engines = [e for e in ENGINE_STYLE if e in set(v["engine"])]
     rows = []
-    engine = v["engine"] if "engine" in v.columns else pd.Series("mujoco", index=v.index)
-    for (eqn, metric, eng), g in v.assign(engine=engine).groupby(["equation", "metric", "engine"], sort=False):
-        tol = (f"{g['tolerance'].min():.3g}" if g["tolerance"].min() == g["tolerance"].max()
-               else f"{g['tolerance'].min():.3g} to {g['tolerance'].max():.3g}")
-        rows.append({"equation": eqn, "metric": metric, "engine": eng, "cases": len(g),
-                     "passed": int(g["passed"].sum()), "min": g["value"].min(), "max": g["value"].max(),
-                     "tolerance": tol})
+    for (eqn, metric), g in v.groupby(["equation", "metric"], sort=False):
+        row = {"equation": eqn, "metric": metric}
+        for e in engines:
+            ge = g[g["engine"] == e]
+            row[f"{e} passed"] = f"{int(ge['passed'].sum())}/{len(ge)}" if len(ge) else "-"
+            row[f"{e} range"] = (f"{ge['value'].min():.4g}" + ("" if ge["value"].min() == ge["value"].max()
+                                                               else f" to {ge['value'].max():.4g}")) if len(ge) else "-"
+        tmin, tmax = g["tolerance"].min(), g["tolerance"].max()
+        row["tolerance"] = f"{tmin:.3g}" if tmin == tmax else f"{tmin:.3g} to {tmax:.3g}"
+        judged = g[g["engine"] == engines[0]]["confirmed"].dropna()
+        row["confirmed"] = f"{int(judged.astype(bool).sum())}/{len(judged)}" if len(judged) else "-"
+        rows.append(row)
     order = {"5": 0, "5-ext": 1, "8": 2, "turn-limit": 3, "13": 4, "13-ext": 5}
-    return (pd.DataFrame(rows).sort_values(["equation", "engine"], key=lambda s: s.map(order) if s.name == "equation"
-                                           else s, kind="stable").reset_index(drop=True))
+    return (pd.DataFrame(rows).sort_values("equation", key=lambda s: s.map(order), kind="stable")
+            .reset_index(drop=True))
 
 
 def _onset_summary(b: pd.DataFrame, v: pd.DataFrame) -> str:
@@ -442,7 +470,27 @@ def _onset_summary(b: pd.DataFrame, v: pd.DataFrame) -> str:
         if not m.empty and not k.empty:
             out.append("The sliding mode is the one the limit's binding constraint predicts on "
                        f"{int(k['passed'].sum())} of {len(k)} ramps.")
+    out += _saturation_spread(b)
     return " ".join(out)
+
+
+def _saturation_spread(b: pd.DataFrame) -> list[str]:
+    """How far the engines' (solver-dependent) first saturation and their sliding onsets lie apart on
+    the ramps every engine ran, as sentences computed from the table."""
+    engines = _engines(b)
+    cols = [f"{e}_first_saturation_VOmega" for e in engines] + [f"{e}_sliding_onset_VOmega" for e in engines]
+    both = b.dropna(subset=[c for c in cols if c in b.columns])
+    if len(engines) < 2 or both.empty:
+        return []
+
+    def spread(kind):
+        vals = both[[f"{e}_{kind}_VOmega" for e in engines]]
+        return float((vals.max(axis=1) / vals.min(axis=1) - 1).max())
+
+    names = ", ".join(ENGINE_STYLE[e][0] for e in engines)
+    return [f"On the {len(both)} ramps that {names} all ran, their first saturations lie up to "
+            f"{100 * spread('first_saturation'):.1f} % apart (how each solver splits the lateral force), their sliding "
+            f"onsets up to {100 * spread('sliding_onset'):.1f} %."]
 
 
 def update_readme(readme: Path, summary: dict, v: pd.DataFrame, fig: Path | None) -> None:
