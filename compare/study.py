@@ -241,33 +241,44 @@ def errata(p: Params, gyro: list[dict], rows: list[dict]) -> list[dict]:
 
 
 def _onset_errata(rows: list[dict]) -> list[dict]:
-    """Eq. (8) and Fig. 6's lift-off remark against the engines' sliding onsets (computed)."""
-    items = []
-    for engine in sorted({e for r in rows for e in r["engines"]}):
+    """Eq. (8) and Fig. 6's lift-off remark against every engine's sliding onsets (computed)."""
+    eq8, lim, h0375 = {}, {}, {}
+    for engine in sorted({e for r in rows for e in r["engines"]}, key=lambda e: (e != "mujoco", e)):
         obs = [(r, r["engines"][engine]) for r in rows if engine in r["engines"] and r["family"] == "boundary"
                and r["engines"][engine]["sliding_onset_VOmega"]]
-        if not obs:
-            continue
-        eq8 = [r["eq8_slip_VOmega"] / e["sliding_onset_VOmega"] for r, e in obs]
-        lim = [r["limit_VOmega"] / e["sliding_onset_VOmega"] for r, e in obs if r["limit_VOmega"]]
-        verdict = "non-conservative" if min(eq8) > 1 else ("conservative" if max(eq8) < 1 else "either way")
-        items.append({"where": "eq. (8) / Fig. 6", "what": f"eq. (8) is {verdict}: it predicts sliding at "
-                      f"{100 * (min(eq8) - 1):+.0f} % to {100 * (max(eq8) - 1):+.0f} % of the V |Omega| at which "
-                      f"{engine}'s robot starts to slide; it ignores the traction the yaw moment (m1+2mk) a a_y "
-                      "needs, which shares each wheel's friction circle",
-                      "evidence": f"{engine}, {len(obs)} ramps: eq. (8) over the sliding onset {min(eq8):.3f} to "
-                      f"{max(eq8):.3f}; the determinate turn limit over it {min(lim):.4f} to {max(lim):.4f}"})
-        first = [e["sliding_onset_kind"] for _, e in obs]
-        lifted_first = sum(k == "liftoff" for k in first)
-        h0375 = [(r, e) for r, e in obs if abs(r["h_m"] - 0.375) < 1e-9]
-        if h0375:
-            items.append({"where": "Fig. 6 text", "what": "'lift-off can happen with h = 0.375 m': on the paper's "
-                          f"robot (a = {h0375[0][0]['a_m']:g} m) a wheel "
-                          + ("slides before any wheel lifts" if lifted_first == 0 else "lifts first on some ramps"),
-                          "evidence": f"{engine}: first onset on the h = 0.375 m ramps: "
-                          + ", ".join(f"{e['sliding_onset_kind']} of wheel {e['sliding_onset_wheel']} at "
-                                      f"{e['sliding_onset_VOmega']:.3f} m/s^2 (eq. 13: {r['eq13_liftoff_VOmega']:.3f})"
-                                      for r, e in h0375)})
+        if obs:
+            eq8[engine] = [r["eq8_slip_VOmega"] / e["sliding_onset_VOmega"] for r, e in obs]
+            lim[engine] = [r["limit_VOmega"] / e["sliding_onset_VOmega"] for r, e in obs if r["limit_VOmega"]]
+            h0375[engine] = [(r, e) for r, e in obs if abs(r["h_m"] - 0.375) < 1e-9]
+    if not eq8:
+        return []
+    every = [q for qs in eq8.values() for q in qs]
+    verdict = "non-conservative" if min(every) > 1 else ("conservative" if max(every) < 1 else "either way")
+    items = [{"where": "eq. (8) / Fig. 6", "what": f"eq. (8) is {verdict}: it predicts sliding at "
+              f"{100 * (min(every) - 1):+.0f} % to {100 * (max(every) - 1):+.0f} % of the V |Omega| at which the "
+              "robot starts to slide, in every engine; it ignores the traction the yaw moment (m1+2mk) a a_y needs, "
+              "which shares each wheel's friction circle. The determinate turn limit (analytic/turn_limit.py) "
+              "predicts the sliding onset instead",
+              "evidence": "; ".join(f"{e}, {len(q)} ramps: eq. (8) / sliding onset {min(q):.3f} to {max(q):.3f}, "
+                                    f"limit / sliding onset {min(lim[e]):.4f} to {max(lim[e]):.4f}"
+                                    for e, q in eq8.items())}]
+    tall = {e: v for e, v in h0375.items() if v}
+    if tall:
+        lifted_first = any(e["sliding_onset_kind"] == "liftoff" for v in tall.values() for _, e in v)
+        a = next(iter(tall.values()))[0][0]["a_m"]
+        kinds = sorted({e["sliding_onset_kind"] for v in tall.values() for _, e in v})
+        wheels = sorted({str(e["sliding_onset_wheel"]) for v in tall.values() for _, e in v})
+        items.append({"where": "Fig. 6 text", "what": "'lift-off can happen with h = 0.375 m': on the paper's robot "
+                      f"(a = {a:g} m) " + ("a wheel lifts first on some ramps" if lifted_first else
+                                          f"wheel {' or '.join(wheels)} slides ({', '.join(kinds)}) before any wheel "
+                                          "lifts, in every engine"),
+                      "evidence": "; ".join(
+                          f"{eng}: first onset on the h = 0.375 m ramps at "
+                          + ", ".join(f"{e['sliding_onset_VOmega']:.3f}" for _, e in v)
+                          + f" m/s^2 ({', '.join(sorted({e['sliding_onset_kind'] for _, e in v}))}, wheel "
+                          + ", ".join(sorted({str(e['sliding_onset_wheel']) for _, e in v}))
+                          + f"), eq. (13) lift-off at {v[0][0]['eq13_liftoff_VOmega']:.3f}"
+                          for eng, v in tall.items())})
     return items
 
 
