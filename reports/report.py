@@ -505,7 +505,8 @@ def update_readme(readme: Path, summary: dict, v: pd.DataFrame, fig: Path | None
         target = readme.parent / "docs" / "figures" / "fig6_boundaries.png"
         target.parent.mkdir(parents=True, exist_ok=True)
         target.write_bytes(fig.read_bytes())
-        lines += ["![Fig. 6: slip and lift-off boundaries, paper vs MuJoCo](docs/figures/fig6_boundaries.png)", ""]
+        lines += ["![Fig. 6: sliding and lift-off boundaries, the paper against MuJoCo and Drake]"
+                  "(docs/figures/fig6_boundaries.png)", ""]
     lines.append(README_END)
     start, end = text.index(README_BEGIN), text.index(README_END) + len(README_END)
     readme.write_text(text[:start] + "\n".join(lines) + text[end:])
