@@ -29,10 +29,10 @@ import pandas as pd
 from analytic import dynamics, model
 from analytic import equations as eq
 from analytic.model import II1, II2, IOM, IPHI1, IPHI2, IPSI, IV, IX, IY
-from diffdrive.errors import UserError
-from diffdrive.params import Params
-from diffdrive.results import RunResult
-from diffdrive.scenarios import Scenario
+from robot.errors import UserError
+from robot.params import Params
+from robot.results import RunResult
+from robot.scenarios import Scenario
 
 DEFAULT_DT = 1e-3  # s: 1 kHz, the control rate of the MuJoCo runs too
 

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from analytic import equations as eq
-from diffdrive.arrays import float_arrays
-from diffdrive.params import Params
+from robot.arrays import float_arrays
+from robot.params import Params
 
 # |phi_k dot| r below which a wheel counts as at rest when modes are chosen, m/s
 REST_SPEED = 1e-9

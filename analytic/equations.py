@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from diffdrive.params import Params
+from robot.params import Params
 
 # sigma_k: the side of wheel k in eq. (1): r phi_k dot = V + sigma_k l Omega
 SIGMA = np.array([1.0, -1.0])

@@ -41,7 +41,7 @@ from scipy.optimize import brentq
 
 from analytic import equations as eq
 from analytic.dynamics import accelerations_C1
-from diffdrive.params import Params
+from robot.params import Params
 
 
 def product_of_inertia_xz(p: Params) -> float:

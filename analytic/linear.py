@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from diffdrive.params import Params
+from robot.params import Params
 
 
 def yaw_damping(p: Params, V):

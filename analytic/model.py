@@ -11,9 +11,9 @@ import numpy as np
 
 from analytic import dynamics
 from analytic import equations as eq
-from diffdrive import controller, sensor
-from diffdrive.params import Params
-from diffdrive.scenarios import Scenario
+from robot import controller, sensor
+from robot.params import Params
+from robot.scenarios import Scenario
 
 STATE = ("x", "y", "psi", "phi1", "phi2", "V", "Omega", "i1", "i2")
 IX, IY, IPSI, IPHI1, IPHI2, IV, IOM, II1, II2 = range(9)
@@ -55,7 +55,7 @@ def derivative(p: Params, Y, U1, U2, s1, s2):
 
 
 def signals(p: Params, scenario: Scenario, t, Y, s1, s2, last_sign=1.0, known_inputs=None) -> dict[str, np.ndarray]:
-    """All logged columns (``diffdrive.results.SHARED_COLUMNS`` and more) for rows (t, Y).
+    """All logged columns (``robot.results.SHARED_COLUMNS`` and more) for rows (t, Y).
     `known_inputs`: the (U1, U2, reading) of `inputs` for these rows, if the caller has them."""
     U1, U2, reading = known_inputs or inputs(p, scenario, t, Y, last_sign)
     V, Om = Y[..., IV], Y[..., IOM]

@@ -18,10 +18,10 @@ from scipy.integrate import solve_ivp
 from analytic import dynamics, model
 from analytic import equations as eq
 from analytic.model import IOM, IV, IX
-from diffdrive.errors import UserError
-from diffdrive.params import Params
-from diffdrive.results import Event, RunResult
-from diffdrive.scenarios import Scenario
+from robot.errors import UserError
+from robot.params import Params
+from robot.results import Event, RunResult
+from robot.scenarios import Scenario
 
 # absolute tolerances per state component: 1 nm, 1 nm, 1 nrad, 1 nrad, 1 nrad, 1 nm/s, 1 nrad/s,
 # 1 uA, 1 uA -- far below every tolerance a comparison uses

@@ -42,8 +42,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from analytic.extended import normal_forces_ext, utilisation_ext, wheel_floor_forces
-from diffdrive.onsets import classify_direction
-from diffdrive.params import Params
+from robot.onsets import classify_direction
+from robot.params import Params
 
 Q_MAX = 400.0  # m/s^2: largest V |Omega| searched (far beyond any robot of the study's ranges)
 BINDINGS = ("lateral_capacity", "inner_traction", "outer_traction", "none")
@@ -125,7 +125,7 @@ def turn_limit(p: Params, radius: float, alpha: float = 0.0) -> dict:
     ``wheel`` (1 or 2: the wheel whose slide the binding constraint predicts first; for
     ``lateral_capacity`` both slide, and ``wheel`` is the inner one), ``kind1``, ``kind2`` (the
     predicted slip direction of each wheel past the limit: the direction of its force on its
-    circle, classified by `diffdrive.onsets.classify_direction`) and the forces at the limit.
+    circle, classified by `robot.onsets.classify_direction`) and the forces at the limit.
     """
     q = _first_crossing(lambda x: _margin(p, radius, alpha, x))
     out = {"VOmega": q, "binding": "none", "wheel": None, "kind1": None, "kind2": None}

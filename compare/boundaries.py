@@ -23,7 +23,7 @@ import numpy as np
 from analytic.turn_limit import first_saturation, margin_slope
 from compare import metrics, observed, runners
 from compare.ramp import QUASI_STATIC_FRACTION
-from diffdrive.onsets import DEFAULT as ONSETS
+from robot.onsets import DEFAULT as ONSETS
 
 ENGINES = runners.ENGINES
 VERDICT_ENGINES = ("mujoco", "drake")  # the engines whose onsets are verdicts ("drake-sap": shown once)

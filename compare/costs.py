@@ -7,8 +7,8 @@ on it), so rough relative figures are enough: simulated seconds times a per-mode
 from __future__ import annotations
 
 from compare import runners
-from diffdrive.params import Params
-from diffdrive.scenarios import get
+from robot.params import Params
+from robot.scenarios import get
 
 # wall time per simulated second, relative to a MuJoCo run's, from `diffdrive bench` (reference
 # integrator ~0.12 s per simulated s of the s-curve, the MuJoCo runner ~0.045 s; Drake's runner

@@ -14,9 +14,9 @@ from __future__ import annotations
 import math
 
 from compare import metrics, runners
-from diffdrive.errors import UserError
-from diffdrive.params import Params
-from diffdrive.scenarios import get
+from robot.errors import UserError
+from robot.params import Params
+from robot.scenarios import get
 
 # the recalibrated run's traversal time must match the target to this, s: 1 ms is 1/8000 of the
 # run and far below the mean-abs(Delta) sensitivity that Fig. 5 resolves

@@ -26,7 +26,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any
 
-from diffdrive.errors import UserError
+from robot.errors import UserError
 
 EXECUTORS = ("local", "dask")
 # s: how long to wait for the scheduler to answer and for its first worker to show up

@@ -12,8 +12,8 @@ from scipy.signal import savgol_filter
 
 from analytic import equations as eq
 from analytic import extended
-from diffdrive.params import Params
-from diffdrive.results import RunResult
+from robot.params import Params
+from robot.results import RunResult
 
 # Savitzky-Golay differentiation of an engine's logged V and Omega (500 Hz): a 41-sample (80 ms)
 # cubic window removes the contact solver's step-to-step noise but passes the step-steer transient

@@ -1,6 +1,6 @@
 """What an engine's quasi-static ramp shows, reduced to its onsets (any engine: MuJoCo, Drake).
 
-The engine's run carries the shared onset events (`diffdrive.onsets`: sliding, saturation,
+The engine's run carries the shared onset events (`robot.onsets`: sliding, saturation,
 lift-off, each with structured ``data``). `observe` turns them into one engine entry of a
 ``boundaries`` row (docs/schema.md):
 
@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from diffdrive import onsets
-from diffdrive.results import RunResult
+from robot import onsets
+from robot.results import RunResult
 
 # s: how much of a ramp is kept after its sliding onset, and the window in which a second sliding
 # wheel counts as "both wheels": the sliding dynamics (wheel spin, lateral creep) take tens of ms

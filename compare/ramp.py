@@ -20,9 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from analytic import equations as eq
-from diffdrive.params import Params
-from diffdrive.path import Path
-from diffdrive.scenarios import Scenario
+from robot.params import Params
+from robot.path import Path
+from robot.scenarios import Scenario
 
 QUASI_STATIC_FRACTION = 0.01  # the bound: acceleration terms change N by under 1 %
 

@@ -8,13 +8,13 @@ from analytic.extended import steady_onsets
 from analytic.reference import simulate
 from analytic.turn_limit import Q_MAX, turn_limit
 from compare.ramp import Ramp, ramp_rate, ramp_scenario
-from diffdrive.errors import UserError
-from diffdrive.params import Params
-from diffdrive.results import RunResult
-from diffdrive.scenarios import Scenario, get
 from drake_model.run import run as run_drake
 from drake_model.settings import DEFAULT as DRAKE_DEFAULT
 from mujoco_model.run import run as run_mujoco  # imported here: forked sweep workers inherit its compiled kernel
+from robot.errors import UserError
+from robot.params import Params
+from robot.results import RunResult
+from robot.scenarios import Scenario, get
 
 ANALYTIC_MODELS = {"analytic": "as_printed", "analytic-consistent": "consistent"}
 

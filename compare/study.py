@@ -25,10 +25,10 @@ from compare import boundaries, delta_sweep, metrics, runners
 from compare.costs import point_cost
 from compare.executor import run_points
 from compare.tolerances import EQ5_MAX_TOL, EQ5_RMS_TOL, ONSET_RATIO_TOL, cross_engine, engines_agree
-from diffdrive.errors import UserError
-from diffdrive.params import Params
-from diffdrive.results import RunResult, atomic_dir, json_ready, versions
-from diffdrive.scenarios import get
+from robot.errors import UserError
+from robot.params import Params
+from robot.results import RunResult, atomic_dir, json_ready, versions
+from robot.scenarios import get
 
 # which models run which scenario: MuJoCo and the reduced model in both readings of eq. (3) the
 # paper's runs; Drake, the second engine, the runs the cross-engine tolerance (static, straight) and

@@ -14,9 +14,9 @@ import pandas as pd
 from compare import boundaries, delta_sweep, runners
 from compare.costs import point_cost
 from compare.executor import run_points
-from diffdrive.errors import UserError
-from diffdrive.params import Params
-from diffdrive.results import atomic_dir, json_ready, versions
+from robot.errors import UserError
+from robot.params import Params
+from robot.results import atomic_dir, json_ready, versions
 
 SWEEPS = ("delta-sweep", "boundary-map", "liftoff")
 

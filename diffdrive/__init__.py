@@ -1,6 +1,1 @@
-"""What both models share: parameters, reference path, line sensor, controller, results, CLI."""
-
-from diffdrive.errors import UserError
-from diffdrive.params import Params
-
-__all__ = ["Params", "UserError"]
+"""The application on top: the ``diffdrive`` console script (CLI), the benchmark and progress output."""

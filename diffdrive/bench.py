@@ -57,9 +57,9 @@ def _entry(name, value, unit, target, better, figures, method) -> dict:
 def bench_mujoco(repeats: int) -> dict:
     import mujoco
 
-    from diffdrive.params import Params
-    from diffdrive.scenarios import get
     from mujoco_model.run import Simulation, run_scenario
+    from robot.params import Params
+    from robot.scenarios import get
 
     p, sc = Params(), get("s-curve")
     sim = Simulation(p, sc.path, None, sc.start)  # the same build_model call as run_scenario's
@@ -116,7 +116,7 @@ def bench_mujoco(repeats: int) -> dict:
 def batch_params(n: int = BATCH_SIZE) -> list:
     """n parameter sets around the paper's: item 0 is the paper's, the others vary delta by up to
     +-5 % and U0 by up to +-1 %."""
-    from diffdrive.params import Params
+    from robot.params import Params
 
     p = Params()
     out = [p]
@@ -137,7 +137,7 @@ def _disagreement(batch, k, ref) -> dict:
 def bench_batched(ref_repeats: int, batch_repeats: int, compare_items: tuple[int, ...]) -> dict:
     from analytic.batched import simulate_batch
     from analytic.reference import simulate
-    from diffdrive.scenarios import get
+    from robot.scenarios import get
 
     sc = get("s-curve")
     ps = batch_params()
@@ -183,7 +183,7 @@ def sweep_work(point: dict):
 def sweep_points(quick: bool = True) -> list[dict]:
     """The study's sweep stage: the delta sweep (both models) and the ramps, in the study's order."""
     from compare import boundaries, delta_sweep, metrics, runners
-    from diffdrive.params import Params
+    from robot.params import Params
 
     try:
         from compare.study import MODELS as models  # the study's own list of models
@@ -208,7 +208,7 @@ def _spin(n: int) -> float:
 def _study_runs(_=None) -> float:
     """One MuJoCo and one reference-integrator s-curve run: the sweep's kind of work."""
     from compare import runners
-    from diffdrive.params import Params
+    from robot.params import Params
 
     t0 = time.perf_counter()
     for model in ("mujoco", "analytic"):

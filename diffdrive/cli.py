@@ -19,8 +19,8 @@ import sys
 import time
 from pathlib import Path
 
-from diffdrive.errors import UserError
-from diffdrive.params import Params, parse_assignment
+from robot.errors import UserError
+from robot.params import Params, parse_assignment
 
 MODELS = ("analytic", "mujoco", "drake")
 
@@ -33,8 +33,8 @@ def load_params(args) -> Params:
 
 
 def run_model(p: Params, scenario_name: str, model: str, duration_s: float | None = None):
-    """Run one scenario with one model; returns a `diffdrive.results.RunResult`."""
-    from diffdrive import scenarios
+    """Run one scenario with one model; returns a `robot.results.RunResult`."""
+    from robot import scenarios
 
     scenario = scenarios.get(scenario_name)
     if model == "analytic":
@@ -85,8 +85,8 @@ def _cmd_run(args) -> None:
     result = run_model(p, args.scenario, args.model, args.duration)
     out = result.write(args.out)
     if args.rrd:
-        from diffdrive import scenarios
         from reports.recording import record_runs
+        from robot import scenarios
 
         record_runs({result.model: result}, args.rrd, path=scenarios.get(args.scenario).path,
                     title=f"{args.scenario} / {args.model}")
@@ -141,7 +141,7 @@ def _cmd_mjcf(args) -> None:
 
 
 def _parser() -> argparse.ArgumentParser:
-    from diffdrive.scenarios import SCENARIOS
+    from robot.scenarios import SCENARIOS
 
     ap = argparse.ArgumentParser(prog="diffdrive", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)

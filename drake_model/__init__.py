@@ -1,6 +1,6 @@
 """A second, independent contact model of the paper's robot in Drake (`MultibodyPlant`, point contact).
 
-Built from the same `diffdrive.params.Params` and mass layout (`diffdrive.mass_layout`) as the
+Built from the same `robot.params.Params` and mass layout (`robot.mass_layout`) as the
 MuJoCo model, driven by the same sensor, controller and scenarios, and writing the same
-`diffdrive.results.RunResult` columns. It never imports `analytic`. See ``docs/drake_model.md``.
+`robot.results.RunResult` columns. It never imports `analytic`. See ``docs/drake_model.md``.
 """

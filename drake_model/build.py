@@ -1,7 +1,7 @@
 """Build the Drake contact model of the paper's robot from `Params` (a `MultibodyPlant` diagram).
 
 Bodies (body frame: x1 forward, y1 left, z1 up; the chassis body frame's origin is A, the axle
-midpoint, at height r above the floor), masses and inertias from `diffdrive.mass_layout` (the same
+midpoint, at height r above the floor), masses and inertias from `robot.mass_layout` (the same
 mapping as the MuJoCo model):
 
 * ``chassis``, a free body (Drake gives it a quaternion floating joint: generalized velocities are
@@ -54,11 +54,11 @@ from pydrake.multibody.tree import (
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
-from diffdrive.errors import UserError
-from diffdrive.mass_layout import MassProperties, mass_properties
-from diffdrive.params import Params
 from drake_model import motor
 from drake_model.settings import DEFAULT, DrakeSettings
+from robot.errors import UserError
+from robot.mass_layout import MassProperties, mass_properties
+from robot.params import Params
 
 WHEEL_NAMES = ("wheel_right", "wheel_left")  # wheel 1 (y1 = -l), wheel 2 (y1 = +l)
 # Drake's SAP combines two geometries' relaxation times as their sum (measured: see

@@ -20,7 +20,7 @@ wheel speed at the step's end, so the stiff back-EMF damping is unconditionally 
 
 from __future__ import annotations
 
-from diffdrive.params import Params
+from robot.params import Params
 
 
 def damping_gain(p: Params) -> float:

@@ -1,7 +1,7 @@
 """Run the Drake contact model: scenarios, custom open-loop inputs, custom paths.
 
-The same work as ``mujoco_model.run``: the shared controller (``diffdrive.sensor`` + eq. (9) of
-``diffdrive.controller``) sampled at ``p.control_rate`` and held for the control period, or
+The same work as ``mujoco_model.run``: the shared controller (``robot.sensor`` + eq. (9) of
+``robot.controller``) sampled at ``p.control_rate`` and held for the control period, or
 open-loop voltages ``voltages(p, t)`` sampled at the same ticks. Between two ticks the Drake
 `Simulator` advances one control period (``nstep`` plant steps) with every input held: the
 motors' desired wheel speeds U_k / (n c) (`drake_model.motor`) and the rolling-resistance torques.
@@ -29,15 +29,15 @@ from collections.abc import Callable
 
 import numpy as np
 
-from diffdrive import controller, onsets, sensor
-from diffdrive.errors import UserError
-from diffdrive.params import Params
-from diffdrive.path import Path
-from diffdrive.results import SHARED_COLUMNS, Event, RunResult
-from diffdrive.scenarios import Scenario
 from drake_model import motor
 from drake_model.build import Robot, build, check_time_step, make_simulator
 from drake_model.settings import DEFAULT, DrakeSettings
+from robot import controller, onsets, sensor
+from robot.errors import UserError
+from robot.params import Params
+from robot.path import Path
+from robot.results import SHARED_COLUMNS, Event, RunResult
+from robot.scenarios import Scenario
 
 VoltageFn = Callable[[Params, float], tuple[float, float]]
 
@@ -402,7 +402,7 @@ def _drake_version() -> str | None:
 
 def run_scenario(p: Params, scenario: Scenario, duration_s: float | None = None,
                  settings: DrakeSettings | None = None, log_rate_hz: float = 500.0) -> RunResult:
-    """Run one of ``diffdrive.scenarios.SCENARIOS`` (or any `Scenario`) on the Drake model: its
+    """Run one of ``robot.scenarios.SCENARIOS`` (or any `Scenario`) on the Drake model: its
     path, open-loop voltages (or the closed loop), start pose, rolling start, duration, x_stop."""
     if not isinstance(scenario, Scenario):
         raise UserError(f"run_scenario needs a Scenario, got {type(scenario).__name__}")

@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from diffdrive.errors import UserError
+from robot.errors import UserError
 
 # "tamsi" is not offered: Drake's PD-controlled actuators (our motors) are not supported by the
 # TAMSI solver, and TAMSI is deprecated for removal. "similar" runs (same SAP solver as "lagged")

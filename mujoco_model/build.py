@@ -5,7 +5,7 @@ midpoint, at height r above the floor):
 
 * ``chassis`` on a free joint: mass m1, centre of mass placed so that the whole robot's centre
   of mass C1 is at (a, 0, h - r) in the chassis frame (height h above the floor), yaw inertia
-  chosen so that the whole robot's yaw inertia about C1 is J1 (`diffdrive.mass_layout.mass_properties`);
+  chosen so that the whole robot's yaw inertia about C1 is J1 (`robot.mass_layout.mass_properties`);
   carries the smooth caster sphere at C2 (a + a1 ahead of A) and the sites A, C1, C5.
 * ``wheel_right`` (wheel 1, y1 = -l) and ``wheel_left`` (wheel 2, y1 = +l) on hinges about y1:
   mass mk, spin inertia Jky, the rotor's reflected inertia n^2 Jry as joint armature.
@@ -25,16 +25,16 @@ from pathlib import Path as FsPath
 import mujoco
 import numpy as np
 
-from diffdrive.errors import UserError
-from diffdrive.mass_layout import (  # noqa: F401  (re-exported: tests and studies import them from here)
+from mujoco_model.settings import DEFAULT, MujocoSettings
+from robot.errors import UserError
+from robot.mass_layout import (  # noqa: F401  (re-exported: tests and studies import them from here)
     CHASSIS_ROLLPITCH_FRACTION,
     WHEEL_TRANSVERSE_FRACTION,
     MassProperties,
     mass_properties,
 )
-from diffdrive.params import Params
-from diffdrive.path import Path
-from mujoco_model.settings import DEFAULT, MujocoSettings
+from robot.params import Params
+from robot.path import Path
 
 WHEEL_NAMES = ("wheel_right", "wheel_left")  # wheel 1 (y1 = -l), wheel 2 (y1 = +l)
 SENSOR_NAMES = ("contact_wheel_right", "contact_wheel_left", "contact_caster")

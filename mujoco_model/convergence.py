@@ -17,7 +17,7 @@ defaults (`MujocoSettings()`) and measures:
   wheel starts to slide (a quasi-static turn ramp at h = 0.075 m, f = 0.7, R ~ 1 m; `ramp_voltages`),
   for the default contact law and the former one (`FORMER_SOLIMP`).
 
-Onsets (sliding, saturation, lift-off) are the shared definitions of ``diffdrive.onsets``; the
+Onsets (sliding, saturation, lift-off) are the shared definitions of ``robot.onsets``; the
 events' structured ``data`` is read, never their text. Nothing here uses the paper's equations
 of motion.
 """
@@ -31,12 +31,12 @@ from pathlib import Path as FsPath
 import mujoco
 import numpy as np
 
-from diffdrive.onsets import OnsetSettings
-from diffdrive.params import Params
-from diffdrive.path import s_curve, straight_line
-from diffdrive.scenarios import SCENARIOS
 from mujoco_model.run import Simulation, run, run_scenario
 from mujoco_model.settings import MujocoSettings
+from robot.onsets import OnsetSettings
+from robot.params import Params
+from robot.path import s_curve, straight_line
+from robot.scenarios import SCENARIOS
 
 TURN_U = (2.6, -1.2)  # V
 TURN_START = (0.5, 1.0)  # V (m/s), Omega (rad/s) of the rolling start
@@ -450,7 +450,7 @@ def measurements_markdown(ms: dict) -> list[str]:
     lines.append(f"* kinematic rolling radius at the end of the straight run: V / mean(phidot) = {rk[0]:.7f} m against "
                  f"r = {Params().r} m and r - penetration / 2 = {rk[2]:.7f} m (penetration {rk[1] * 1e6:.2f} um; "
                  f"longitudinal slip {rk[3]:.2e} m/s at Fx1 = {rk[4]:.3f} N); creep compliance measured by "
-                 f"`diffdrive.onsets` on that run: longitudinal {cc['wheel1_long_m_s_per_N']:.3g} m/s per N.")
+                 f"`robot.onsets` on that run: longitudinal {cc['wheel1_long_m_s_per_N']:.3g} m/s per N.")
     lines.append("* sliding inner wheel (h = 0.375 m, f = 0.7, U = 6 +- 3t V from 2 m/s): first `sliding_onset` of "
                  "wheel 2; std of N2 (about a quadratic trend) while rolling (t = 2.5..2.9 s) and while wheel 2 "
                  "slides (t = 3.3..3.6 s); in the sliding window: fraction of rows with N2 < 1 % Ns, range of N2, "
@@ -544,7 +544,7 @@ def markdown(res: dict) -> str:
         *(f"{k} = {v}" for k, v in res["settings"].items()),
         "```",
         "",
-        "Onsets (`sliding_onset`, `saturation`, `liftoff`, `touchdown`) are detected by `diffdrive/onsets.py` "
+        "Onsets (`sliding_onset`, `saturation`, `liftoff`, `touchdown`) are detected by `robot/onsets.py` "
         "with `OnsetSettings()`:",
         "",
         "```",
@@ -616,7 +616,7 @@ def markdown(res: dict) -> str:
         f"(default {d['chatter']:.1e} N), lateral creep "
         f"{by['rolling condim6'].get('creep_lat', float('nan')):.2g} m/s, roll balance (+ gyro) "
         f"{by['rolling condim6'].get('roll_gyro_err', float('nan')):+.1e}.",
-        "* Creep compliance of the turn's wheels as measured by `diffdrive.onsets` (median |v_slip| / |F| "
+        "* Creep compliance of the turn's wheels as measured by `robot.onsets` (median |v_slip| / |F| "
         "where a wheel rolls far inside its friction circle; the reference of the sliding threshold), "
         "longitudinal / lateral, m/s per N: "
         + "; ".join(f"{r['name']}: {r['creep_compliance']['wheel1_long_m_s_per_N']:.3g} / "

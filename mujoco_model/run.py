@@ -1,6 +1,6 @@
 """Run the MuJoCo contact model: scenarios, custom open-loop inputs, custom paths.
 
-The controller is the shared one (``diffdrive.sensor`` + eq. (9) of ``diffdrive.controller``),
+The controller is the shared one (``robot.sensor`` + eq. (9) of ``robot.controller``),
 sampled at ``p.control_rate`` Hz and held between samples (zero-order hold); between two control
 ticks MuJoCo advances ``nstep = 1 / (control_rate * timestep)`` steps in one ``mj_step`` call.
 
@@ -25,14 +25,14 @@ import mujoco
 import numpy as np
 from numba import boolean, float64, njit, types
 
-from diffdrive import controller, onsets, sensor
-from diffdrive.errors import UserError
-from diffdrive.params import Params
-from diffdrive.path import TABLES, Path
-from diffdrive.results import SHARED_COLUMNS, Event, RunResult
-from diffdrive.scenarios import Scenario
 from mujoco_model.build import SENSOR_NAMES, WHEEL_NAMES, build_model
 from mujoco_model.settings import DEFAULT, MujocoSettings
+from robot import controller, onsets, sensor
+from robot.errors import UserError
+from robot.params import Params
+from robot.path import TABLES, Path
+from robot.results import SHARED_COLUMNS, Event, RunResult
+from robot.scenarios import Scenario
 
 VoltageFn = Callable[[Params, float], tuple[float, float]]
 
@@ -466,7 +466,7 @@ def _reading_kernel(qpos, lines, arcs, distance, halfwidth, last_sign):
 
 def run_scenario(p: Params, scenario: Scenario, duration_s: float | None = None,
                  settings: MujocoSettings | None = None, log_rate_hz: float = 500.0) -> RunResult:
-    """Run one of ``diffdrive.scenarios.SCENARIOS`` (or any `Scenario`) on the MuJoCo model.
+    """Run one of ``robot.scenarios.SCENARIOS`` (or any `Scenario`) on the MuJoCo model.
 
     Uses the scenario's path, open-loop voltages (or the closed loop), start pose, rolling start
     (``initial_velocity``), duration and ``x_stop``. Its ``breaks`` (voltage jumps) need no

@@ -1,7 +1,7 @@
 """Solver and modelling settings of the MuJoCo reference model (one small frozen object).
 
 The onset thresholds (slip, lift-off) are not here: they are the same for every engine
-(``diffdrive.onsets.OnsetSettings``). The defaults are the ones chosen by the convergence study
+(``robot.onsets.OnsetSettings``). The defaults are the ones chosen by the convergence study
 (``python -m mujoco_model.convergence``, results in ``docs/mujoco_convergence.md``); the reasons
 are in ``docs/mujoco_model.md``.
 """
@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from diffdrive.errors import UserError
+from robot.errors import UserError
 
 WHEEL_GEOMS = ("sphere", "ellipsoid", "cylinder")
 ROLLING_MODES = ("frictionloss", "condim6", "none")

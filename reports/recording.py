@@ -23,9 +23,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from diffdrive.errors import UserError
-from diffdrive.params import Params
-from diffdrive.results import Event, RunResult
+from robot.errors import UserError
+from robot.params import Params
+from robot.results import Event, RunResult
 
 TIMELINE = "sim_time"
 APPLICATION_ID = "diffdrive"
@@ -110,7 +110,7 @@ def record_runs(results: dict[str, RunResult], out_file, path=None, eq5: pd.Data
                 title: str = "") -> Path:
     """Write one recording of the runs in `results` (model name -> run) to `out_file`.
 
-    `path` (a `diffdrive.path.Path`) is drawn as the reference line; `eq5` is a study's
+    `path` (a `robot.path.Path`) is drawn as the reference line; `eq5` is a study's
     ``eq5_on_mujoco_state`` table (drawn beside the runs' N1, N2). Returns the written file."""
     if not results:
         raise UserError("nothing to record: no runs given")
@@ -273,7 +273,7 @@ def _read_onsets(file: Path) -> pd.DataFrame | None:
 
 
 def _scenario_path(name: str):
-    from diffdrive import scenarios
+    from robot import scenarios
 
     return scenarios.SCENARIOS[name].path if name in scenarios.SCENARIOS else None
 
@@ -597,7 +597,7 @@ def _log_ramps(rec, ramps) -> None:
 def _log_ramp(rec, name: str, row: dict, series: pd.DataFrame, onsets: pd.DataFrame | None, offset) -> None:
     import rerun as rr
 
-    from diffdrive.path import Path as RefPath
+    from robot.path import Path as RefPath
 
     engine = row.get("engine", "mujoco")
     color = MODEL_COLORS.get(engine, MODEL_COLORS["mujoco"])

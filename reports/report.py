@@ -23,9 +23,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from diffdrive.errors import UserError  # noqa: E402
-from diffdrive.results import RunResult  # noqa: E402
-from diffdrive.scenarios import get  # noqa: E402
+from robot.errors import UserError  # noqa: E402
+from robot.results import RunResult  # noqa: E402
+from robot.scenarios import get  # noqa: E402
 
 MODEL_STYLE = {"mujoco": ("MuJoCo contact model", "k", "-"),
                "analytic": ("reduced model, eq. (3) as printed", "tab:blue", "--"),
@@ -384,7 +384,7 @@ def build_report(study: Path, readme: Path | None = None) -> dict:
             doc.table(b[["family", "h_m", "f", "a_m", "radius_m"] + cols].rename(
                 columns={c: c[len(engine) + 1:] for c in cols}))
         doc.p("Wheel 2 is the left (inner) wheel of these left turns. The sliding onset is the first sustained slide "
-              "of a contact (slip speed over 10x its rolling creep, diffdrive/onsets.py); first saturation (a wheel "
+              "of a contact (slip speed over 10x its rolling creep, robot/onsets.py); first saturation (a wheel "
               "on its friction circle) depends on how the engine's solver splits the lateral force and is shown "
               "only for comparison with the band. Each ramp ends 0.3 s after its sliding onset.")
     doc.h(2, "All verdicts")
@@ -402,7 +402,7 @@ def build_report(study: Path, readme: Path | None = None) -> dict:
         doc.table(pd.DataFrame([{"tolerance": name, "component": c["name"], "value": c["value"], "unit": c["unit"],
                                  "source": c["source"]} for name, t in summary["tolerances"].items()
                                 for c in t["components"]]))
-    for key, title in (("onset_settings", "Onset definitions (diffdrive/onsets.py)"),
+    for key, title in (("onset_settings", "Onset definitions (robot/onsets.py)"),
                        ("mujoco_settings", "MuJoCo settings")):
         if summary.get(key):
             doc.h(3, title)

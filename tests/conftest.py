@@ -2,8 +2,8 @@
 
 import pytest
 
-from diffdrive import Params
-from diffdrive.scenarios import get
+from robot import Params
+from robot.scenarios import get
 
 
 @pytest.fixture(scope="session")

@@ -8,9 +8,10 @@ import pytest
 
 from analytic import dynamics
 from analytic.batched import ParamBatch
-from diffdrive import bench, controller, sensor
-from diffdrive.params import Params
-from diffdrive.path import Path, s_curve
+from diffdrive import bench
+from robot import controller, sensor
+from robot.params import Params
+from robot.path import Path, s_curve
 
 ROUNDING_TOL = 1e-12  # relative: the same equations, evaluated in another order
 

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from diffdrive.cli import main
-from diffdrive.results import SHARED_COLUMNS
+from robot.results import SHARED_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 

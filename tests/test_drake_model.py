@@ -14,15 +14,15 @@ import pytest
 from pydrake.multibody.plant import CalcContactFrictionFromSurfaceProperties
 
 import drake_model
-from diffdrive import scenarios
-from diffdrive.errors import UserError
-from diffdrive.params import Params
-from diffdrive.path import straight_line
-from diffdrive.results import SHARED_COLUMNS
 from drake_model import build as drake_build
 from drake_model import motor
 from drake_model.run import EXTRA_COLUMNS, Simulation, run, run_scenario
 from drake_model.settings import DEFAULT, DrakeSettings
+from robot import scenarios
+from robot.errors import UserError
+from robot.params import Params
+from robot.path import straight_line
+from robot.results import SHARED_COLUMNS
 
 # Each wheel's static load, hand value (eq. 11): Ns = (m1 + 2 mk) g a1 / (2 (a + a1)) with the
 # paper's m1 = 4.15 kg, mk = 1.1 kg (so m1 + 2 mk = 6.35 kg, "6.4 kg" rounded), g = 9.81 m/s^2,
@@ -294,7 +294,7 @@ def test_closed_loop_s_curve_start(p):
 def test_runners_and_cli_accept_drake(p, tmp_path):
     from compare.runners import run as run_model
     from diffdrive.cli import main
-    from diffdrive.results import RunResult
+    from robot.results import RunResult
 
     r = run_model("drake", p, scenarios.get("static"), duration_s=0.1)
     assert r.model == "drake"

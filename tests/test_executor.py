@@ -8,7 +8,7 @@ import pytest
 
 from compare import runners
 from compare.executor import run_points
-from diffdrive.errors import UserError
+from robot.errors import UserError
 
 
 def _maybe_fail(point):

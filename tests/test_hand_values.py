@@ -23,8 +23,8 @@ import pytest
 
 from analytic import dynamics, reference
 from analytic import equations as eq
-from diffdrive.params import Params
-from diffdrive.scenarios import get
+from robot.params import Params
+from robot.scenarios import get
 
 # relative: the code evaluates the same closed form as the hand arithmetic, in a different order;
 # a few float operations on numbers of order 1 differ by a few 1e-16, so 1e-12 only allows rounding

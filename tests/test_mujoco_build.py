@@ -6,12 +6,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from diffdrive.errors import UserError
-from diffdrive.params import Params
 from mujoco_model import build
 from mujoco_model.build import build_model, build_spec, export_xml, mass_properties
 from mujoco_model.run import Simulation
 from mujoco_model.settings import MujocoSettings
+from robot.errors import UserError
+from robot.params import Params
 
 # compiled masses and centres are sums of doubles: only rounding error
 MASS_RTOL = 1e-12

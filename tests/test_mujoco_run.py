@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from diffdrive.errors import UserError
-from diffdrive.params import Params
-from diffdrive.path import straight_line
-from diffdrive.results import SHARED_COLUMNS
-from diffdrive.scenarios import SCENARIOS
 from mujoco_model.run import EXTRA_COLUMNS, run, run_scenario
 from mujoco_model.settings import MujocoSettings
+from robot.errors import UserError
+from robot.params import Params
+from robot.path import straight_line
+from robot.results import SHARED_COLUMNS
+from robot.scenarios import SCENARIOS
 
 # coasting: MuJoCo's friction-loss constraint saturates at exactly delta N_k once the wheel turns;
 # what is left is the one-tick lag of N_k (changes of ~1e-4 N over 1 ms) and contact creep
@@ -279,7 +279,7 @@ def test_logging_does_not_change_the_trajectory(p):
 
 def test_line_lost_without_steering(p):
     """Gain k = 0: the robot runs straight on while the s-curve turns away, the line leaves the bar."""
-    from diffdrive.path import s_curve
+    from robot.path import s_curve
 
     r = run(p.replace(k=0.0), s_curve(), duration_s=4.0)
     lost = r.events_of("line_lost")

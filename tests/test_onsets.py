@@ -1,13 +1,13 @@
-"""The shared onset definitions (diffdrive.onsets) on synthetic contact signals with known answers."""
+"""The shared onset definitions (robot.onsets) on synthetic contact signals with known answers."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from diffdrive.errors import UserError
-from diffdrive.onsets import DEFAULT, OnsetSettings, classify_direction, debounce, detect
-from diffdrive.params import Params
+from robot.errors import UserError
+from robot.onsets import DEFAULT, OnsetSettings, classify_direction, debounce, detect
+from robot.params import Params
 
 DT = 0.002  # s: the engines' 500 Hz log
 COMPLIANCE = 2e-4  # m/s per N: a soft contact's creep (MuJoCo's lateral creep is 1.5e-4 to 3e-4)

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from diffdrive import Params, UserError
+from robot import Params, UserError
 
 
 def test_paper_defaults_and_derived(paper):

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from diffdrive import UserError, controller, sensor
-from diffdrive.path import Path, s_curve
+from robot import UserError, controller, sensor
+from robot.path import Path, s_curve
 
 GEOMETRY_TOL = 1e-9  # m: exact line/circle intersections, only rounding error
 

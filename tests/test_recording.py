@@ -15,12 +15,12 @@ import pandas as pd
 import pytest
 from rerun.chunk import RrdReader
 
-from diffdrive.errors import UserError
-from diffdrive.params import Params
-from diffdrive.results import Event, RunResult
-from diffdrive.scenarios import get
 from reports import recording
 from reports.recording import FORCE_SCALE_M_PER_N, TIMELINE, record_runs, record_study, recording_id
+from robot.errors import UserError
+from robot.params import Params
+from robot.results import Event, RunResult
+from robot.scenarios import get
 
 STEER_S = 3.6  # s: past the steering step (3 s) and MuJoCo's line_lost (3.53 s)
 

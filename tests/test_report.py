@@ -6,9 +6,9 @@ import re
 import pytest
 from rerun.chunk import RrdReader
 
-from diffdrive import UserError
 from diffdrive.cli import main
 from reports.report import README_BEGIN, README_END, build_report
+from robot import UserError
 
 
 def test_report_files_and_figures(study):

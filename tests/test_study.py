@@ -168,7 +168,7 @@ TIME_SLOPE_REL_TOL = 0.05
 def test_time_slope_predicts_the_runs(paper, delta_factor):
     from compare import metrics, runners
     from compare.delta_sweep import time_slope, u0_guess
-    from diffdrive.scenarios import get
+    from robot.scenarios import get
 
     sc, delta = get("s-curve"), delta_factor * paper.delta
     U0 = u0_guess(paper, delta)

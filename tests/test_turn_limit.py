@@ -9,7 +9,7 @@ import pytest
 
 from analytic.extended import normal_forces_ext, wheel_floor_forces
 from analytic.turn_limit import first_saturation, turn_limit, turn_state
-from diffdrive.params import Params
+from robot.params import Params
 
 # the root finder's tolerance (brentq xtol 1e-10 on V|Omega| of order 1) with margin for the
 # round-off of the force balance

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from diffdrive.errors import UserError
-from diffdrive.params import Params
+from robot.errors import UserError
+from robot.params import Params
 
 # wheel transverse inertia (about a diameter) as a fraction of Jky: a thin disc has 1/2, a disc of
 # finite width a little more; the paper gives none (it only enters roll/pitch, and J1 includes it)

@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from diffdrive.errors import UserError
-from diffdrive.params import Params
+from robot.errors import UserError
+from robot.params import Params
 
 # the columns every run of either model writes (wheel 1: r phi1dot = V + l Omega, the right wheel)
 SHARED_COLUMNS = (
@@ -38,7 +38,7 @@ class Event:
     """Something that happened at one instant: a mode switch, an onset, the end of a run.
 
     ``detail`` is for people; ``data`` holds the event's structured fields (for onsets: wheel,
-    kind, criterion, slip speed, utilisation; `diffdrive.onsets`), the only part code reads."""
+    kind, criterion, slip speed, utilisation; `robot.onsets`), the only part code reads."""
 
     t_s: float
     kind: str

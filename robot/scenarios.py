@@ -10,9 +10,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from diffdrive.errors import UserError
-from diffdrive.params import Params
-from diffdrive.path import S_START, Path, s_curve, straight_line
+from robot.errors import UserError
+from robot.params import Params
+from robot.path import S_START, Path, s_curve, straight_line
 
 # the paper's stop condition for the S-curve run: A reaches x >= 14.05 m
 X_STOP_S_CURVE = 14.05  # m

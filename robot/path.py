@@ -2,7 +2,7 @@
 
 The paper does not give its S-shaped path; `s_curve()` is ours and is documented in
 ``docs/path_sensor_controller.md``. All geometry is vectorised over many query lines at once,
-because the line sensor (``diffdrive.sensor``) intersects its bar with the path for a whole batch
+because the line sensor (``robot.sensor``) intersects its bar with the path for a whole batch
 of robots in one call.
 """
 
@@ -16,8 +16,8 @@ from pathlib import Path as FsPath
 import numpy as np
 from numba import float64, njit
 
-from diffdrive.arrays import float_arrays
-from diffdrive.errors import UserError
+from robot.arrays import float_arrays
+from robot.errors import UserError
 
 _EPS = 1e-12
 _TWO_PI = 2 * np.pi

@@ -26,7 +26,7 @@ force in the horizontal body frame ``Fx{k}_N``, ``Fy{k}_N``, the friction utilis
   and regained (N_k > ``lift_on_frac`` Ns) for ``lift_min_s``: one event per state change, with
   hysteresis, so a contact that chatters for a step is not a lift-off.
 
-Events are `diffdrive.results.Event` with structured ``data`` (kind, wheel, criterion, slip
+Events are `robot.results.Event` with structured ``data`` (kind, wheel, criterion, slip
 speed, utilisation, ...), never text to parse.
 """
 
@@ -38,9 +38,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from diffdrive.errors import UserError
-from diffdrive.params import Params
-from diffdrive.results import Event
+from robot.errors import UserError
+from robot.params import Params
+from robot.results import Event
 
 DIRECTIONS = ("longitudinal", "lateral", "combined")
 # a slip (or force) direction within 22.5 deg of the rolling direction is longitudinal, within

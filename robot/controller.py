@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from diffdrive.params import Params
+from robot.params import Params
 
 
 def voltages(p: Params, Delta):

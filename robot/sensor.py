@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import float64, njit, types
 
-from diffdrive.arrays import float_arrays
-from diffdrive.params import Params
-from diffdrive.path import TABLES, Path, bar_offset_kernel
+from robot.arrays import float_arrays
+from robot.params import Params
+from robot.path import TABLES, Path, bar_offset_kernel
 
 
 @dataclass(frozen=True)

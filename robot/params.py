@@ -45,7 +45,7 @@ import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-from diffdrive.errors import UserError
+from robot.errors import UserError
 
 GYROSCOPIC_OPTIONS = ("as_printed", "consistent")
 
