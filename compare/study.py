@@ -42,6 +42,7 @@ SCENARIO_MODELS = {
 MODELS = ("mujoco", "analytic", "analytic-consistent")  # the delta sweep's models
 ENGINES = ("mujoco", "drake")  # the engines whose verdicts are compared (confirmed where both agree)
 EQ5_SCENARIOS = ("step-steer", "s-curve")
+PATH_SAMPLE_M = 0.02  # m: spacing of the reference-path samples written for the reports
 SETTLE_S = 0.1  # s: rows before this are left out of the eq. (5) metrics (the start transient)
 
 
@@ -128,6 +129,7 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
         "gyroscopic": gyro,
         "trajectory": trajectory,
         "delta_sweep": delta_rows,
+        "paths": {s: get(s).path.describe() for s in SCENARIO_MODELS},
         "tolerances": tolerances,
         "failures": failures,
         "params": p.to_dict(),
@@ -145,6 +147,10 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
     with atomic_dir(out_dir) as tmp:
         for (scenario, model), res in by.items():
             res.write(tmp / "runs" / scenario / model)
+        for scenario in {s for s, _ in by}:  # the reference path, for reports that must not rebuild it
+            xy = get(scenario).path.sample(PATH_SAMPLE_M)
+            pd.DataFrame({"x_m": xy[:, 0], "y_m": xy[:, 1]}).to_parquet(
+                tmp / "runs" / scenario / "reference_path.parquet", index=False)
         for (scenario, engine), table in eq5_series.items():
             table.to_parquet(tmp / "runs" / scenario / f"eq5_on_{engine}_state.parquet", index=False)
         tables = {"verdicts": pd.DataFrame(verdicts), "eq5": pd.DataFrame(eq5_rows),
