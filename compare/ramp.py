@@ -59,13 +59,14 @@ class Ramp:
 
 def required_currents(q: Params, V, Omega, Vdot, Omegadot):
     """i1, i2 (A) that make the reduced model with parameters `q` perform the motion, both wheels
-    rolling forward (the ramps pass the consistent reading of eq. 3)."""
+    rolling forward (the ramps pass the consistent reading of eq. 3): eq. (3)'s mechanical rows
+    (`analytic.equations.drive_terms`, affine in the currents) solved for i1 + i2 and i1 - i2."""
     N1, N2 = eq.normal_forces(q, V, Omega, Omegadot)  # eq. (5)
     Mfr1, Mfr2 = eq.rolling_friction_rolling(q, N1, 1.0), eq.rolling_friction_rolling(q, N2, 1.0)  # eq. (4)
     nc_r = q.n * q.c / q.r
-    # eq. (3), rows 1 and 2, solved for the currents
-    i_sum = (q.m * Vdot - q.m_gyro * q.a * Omega**2 - (Mfr1 + Mfr2) / q.r) / nc_r
-    i_diff = (q.J * Omegadot + q.m_gyro * q.a * V * Omega - q.l / q.r * (Mfr1 - Mfr2)) / (nc_r * q.l)
+    F0, T0 = eq.drive_terms(q, V, Omega, 0.0, 0.0)  # eq. (3)'s gyroscopic terms (no current)
+    i_sum = (q.m * Vdot - F0 - (Mfr1 + Mfr2) / q.r) / nc_r
+    i_diff = (q.J * Omegadot - T0 - q.l / q.r * (Mfr1 - Mfr2)) / (nc_r * q.l)
     return (i_sum + i_diff) / 2, (i_sum - i_diff) / 2
 
 

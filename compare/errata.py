@@ -1,0 +1,90 @@
+"""The paper's errata and ambiguities the study found, each with its evidence computed from the
+study's own numbers (summary.json ``errata``: ``{where, what, evidence}``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from analytic import equations as eq
+from analytic import linear
+from robot.params import Params
+
+
+def errata(p: Params, gyro: list[dict], rows: list[dict]) -> list[dict]:
+    """The paper's errata and ambiguities the study found, each with numbers computed here."""
+    N = eq.normal_forces(p, -1.0, 1.0, 0.0)
+    P = eq.normal_forces_printed(p, -1.0, 1.0, 0.0)
+    items = [
+        {"where": "eq. (5)", "what": "r must multiply the whole bracket (the only dimensionally consistent reading); "
+         "r is the centre-of-mass height, so h replaces it (as the paper does itself in eq. 13)",
+         "evidence": "with r on the first term only, the Omegadot term would add 1/s^2 to m/s^2"},
+        {"where": "eqs. (5)-(7)", "what": "for V < 0 the printed bracket has the wrong sign (cos beta >= 0 for all V)",
+         "evidence": f"reversing at V = -1 m/s, Omega = 1 rad/s: printed N1, N2 = {P[0]:.2f}, {P[1]:.2f} N; "
+                     f"rigid-body balance {N[0]:.2f}, {N[1]:.2f} N"},
+        {"where": "eqs. (5)-(7)", "what": "undefined (0/0) at Omega = 0 and for a = 0; the reformulation "
+         "Ns +- (m1+2mk) h (V Omega + a Omegadot) / (2 l) is finite everywhere",
+         "evidence": "tests/test_analytic_equations.py"},
+        {"where": "eq. (8)", "what": "Omegadot a is divided by rho (dimensionally inconsistent); read as "
+         "(m1+2mk) |V Omega + a Omegadot| < f (N1+N2)", "evidence": "dimensional analysis"},
+        {"where": "eq. (10)", "what": "sign(Omega + Omega a) adds a rate to a speed (garbled); eqs. (12)-(13) "
+         "reduce to (m1+2mk) h V |Omega| / (2 l) <= Ns, the N_k = 0 boundary of eq. (5)", "evidence":
+         "tests/test_analytic_equations.py::test_boundaries_12_13_against_the_models_own_normal_forces"},
+    ]
+    for r in gyro:
+        if r["metric"] == "Omega_rms_rad_s":
+            items.append({"where": "eq. (3)", "what": "the Omega^2 and V Omega terms carry m1; with C1 the whole "
+                          "robot's centre of mass (as J and eq. 5 take it) they carry m1 + 2 mk",
+                          "evidence": f"{r['scenario']}: yaw-rate rms difference to MuJoCo {r['as_printed']:.4f} rad/s "
+                                      f"as printed vs {r['consistent']:.5f} rad/s consistent"})
+    items.append({"where": "eq. (4)", "what": "with one wheel at rest the reaction -n c i_k does not keep it at rest; "
+                  "the implementation takes the constraint reaction (equal to -n c i_k when both wheels are at rest)",
+                  "evidence": "docs/model.md, tests/test_analytic_equations.py::test_one_wheel_at_rest_pivots"})
+    dmax = max(linear.critical_sensor_distance(p, V) for V in np.linspace(0.3, 4.5, 43))
+    items.append({"where": "eq. (9)", "what": "proportional line following on this robot is stable only with the "
+                  "sensor bar far ahead of the axle, whatever the gain; the paper gives neither the sensor position "
+                  "nor the unit of k", "evidence": f"Routh-Hurwitz bound d > {dmax:.2f} m at the run's speeds "
+                  "(eq. 3 as printed); we use d = 2 m and k per centimetre (docs/path_sensor_controller.md)"})
+    items += _onset_errata(rows)
+    return items
+
+
+def _onset_errata(rows: list[dict]) -> list[dict]:
+    """Eq. (8) and Fig. 6's lift-off remark against every engine's sliding onsets (computed)."""
+    eq8, lim, h0375 = {}, {}, {}
+    for engine in sorted({e for r in rows for e in r["engines"]}, key=lambda e: (e != "mujoco", e)):
+        obs = [(r, r["engines"][engine]) for r in rows if engine in r["engines"] and r["family"] == "boundary"
+               and r["engines"][engine]["sliding_onset_VOmega"]]
+        if obs:
+            eq8[engine] = [r["eq8_slip_VOmega"] / e["sliding_onset_VOmega"] for r, e in obs]
+            lim[engine] = [r["limit_VOmega"] / e["sliding_onset_VOmega"] for r, e in obs if r["limit_VOmega"]]
+            h0375[engine] = [(r, e) for r, e in obs if abs(r["h_m"] - 0.375) < 1e-9]
+    if not eq8:
+        return []
+    every = [q for qs in eq8.values() for q in qs]
+    verdict = "non-conservative" if min(every) > 1 else ("conservative" if max(every) < 1 else "either way")
+    items = [{"where": "eq. (8) / Fig. 6", "what": f"eq. (8) is {verdict}: it predicts sliding at "
+              f"{100 * (min(every) - 1):+.0f} % to {100 * (max(every) - 1):+.0f} % of the V |Omega| at which the "
+              "robot starts to slide, in every engine; it ignores the traction the yaw moment (m1+2mk) a a_y needs, "
+              "which shares each wheel's friction circle. The determinate turn limit (analytic/turn_limit.py) "
+              "predicts the sliding onset instead",
+              "evidence": "; ".join(f"{e}, {len(q)} ramps: eq. (8) / sliding onset {min(q):.3f} to {max(q):.3f}, "
+                                    f"limit / sliding onset {min(lim[e]):.4f} to {max(lim[e]):.4f}"
+                                    for e, q in eq8.items())}]
+    tall = {e: v for e, v in h0375.items() if v}
+    if tall:
+        lifted_first = any(e["sliding_onset_kind"] == "liftoff" for v in tall.values() for _, e in v)
+        a = next(iter(tall.values()))[0][0]["a_m"]
+        kinds = sorted({e["sliding_onset_kind"] for v in tall.values() for _, e in v})
+        wheels = sorted({str(e["sliding_onset_wheel"]) for v in tall.values() for _, e in v})
+        items.append({"where": "Fig. 6 text", "what": "'lift-off can happen with h = 0.375 m': on the paper's robot "
+                      f"(a = {a:g} m) " + ("a wheel lifts first on some ramps" if lifted_first else
+                                          f"wheel {' or '.join(wheels)} slides ({', '.join(kinds)}) before any wheel "
+                                          "lifts, in every engine"),
+                      "evidence": "; ".join(
+                          f"{eng}: first onset on the h = 0.375 m ramps at "
+                          + ", ".join(f"{e['sliding_onset_VOmega']:.3f}" for _, e in v)
+                          + f" m/s^2 ({', '.join(sorted({e['sliding_onset_kind'] for _, e in v}))}, wheel "
+                          + ", ".join(sorted({str(e['sliding_onset_wheel']) for _, e in v}))
+                          + f"), eq. (13) lift-off at {v[0][0]['eq13_liftoff_VOmega']:.3f}"
+                          for eng, v in tall.items())})
+    return items
