@@ -53,15 +53,31 @@ def product_of_inertia_xz(p: Params) -> float:
     return -(p.m1 * (x_c - p.a) * (z_c - p.h) + 2 * p.mk * (0.0 - p.a) * (p.r - p.h))
 
 
-def normal_forces_ext(p: Params, V, Omega, Vdot, Omegadot):
+# what 5-ext (and 13-ext, the turn limit) assume about the robot, each switchable to measure how much
+# a verdict moves without it (compare.assumptions): the rotors' gyroscopic moment is left out (the
+# engines' reflected rotor inertia has none), the pitch moment of yawing uses the mass layout of
+# robot.mass_layout, the rolling-resistance lever is eq. (4)'s picture
+ASSUMPTIONS = {"rotor_gyroscopics": False, "yaw_pitch_moment": True, "rolling_lever": True}
+
+
+def normal_forces_ext(p: Params, V, Omega, Vdot, Omegadot, **assume):
     """"5-ext": N1, N2 and the support's Nc with longitudinal load transfer and wheel-spin
-    gyroscopics, N. Reduces to eq. (5) when a_x = 0 and Jky = 0."""
+    gyroscopics, N. Reduces to eq. (5) when a_x = 0 and Jky = 0. `assume` switches the ASSUMPTIONS
+    (default: as the study uses them): ``rotor_gyroscopics=True`` adds the rotors' spin momentum
+    n Jry phidot_k to the wheels' in the roll balance, ``yaw_pitch_moment=False`` drops I_xz Omega^2,
+    ``rolling_lever=False`` puts the wheels' normal forces at their lowest points."""
+    unknown = set(assume) - set(ASSUMPTIONS)
+    if unknown:
+        raise ValueError(f"unknown assumption(s) {sorted(unknown)}; known: {sorted(ASSUMPTIONS)}")
+    a = {**ASSUMPTIONS, **assume}
     ax, ay = accelerations_C1(p, V, Omega, Vdot, Omegadot)
     # pitch balance about the support; a rolling wheel's normal force acts delta ahead of its
     # lowest point (the picture behind eq. 4), which shortens its lever arm to the support
-    lever = p.a + p.a1 - p.delta * np.sign(V)
-    N_pair = (p.M * (p.g * p.a1 + p.h * ax) + product_of_inertia_xz(p) * Omega**2) / lever
-    gyro = p.Jky * Omega * 2.0 * V / p.r  # Jky Omega (phi1dot + phi2dot), N m
+    lever = p.a + p.a1 - (p.delta * np.sign(V) if a["rolling_lever"] else 0.0)
+    ixz = product_of_inertia_xz(p) if a["yaw_pitch_moment"] else 0.0
+    N_pair = (p.M * (p.g * p.a1 + p.h * ax) + ixz * Omega**2) / lever
+    spin = p.Jky + (p.n * p.Jry if a["rotor_gyroscopics"] else 0.0)  # spin momentum per unit phidot
+    gyro = spin * Omega * 2.0 * V / p.r  # Jky Omega (phi1dot + phi2dot), N m
     split = (p.M * p.h * ay + gyro) / (2.0 * p.l)  # roll balance about the contact line
     return N_pair / 2 + split, N_pair / 2 - split, p.M * p.g - N_pair
 

@@ -5,9 +5,10 @@ Families (`points(quick)`):
 
 * ``boundary``: h in {r, 0.375, 0.5} m, f in {0.4, 0.7}, radii {0.5, 1, 2} m (quick: 1 m), the
   paper's a = 0.15 m;
-* ``liftoff``: the centre of mass near the axle (a = 0.02 m, 0.05 m), h = 0.5 m, a grippy floor
-  (f in {1.0, 1.5}), R = 1 m (quick: a = 0.02 m, f = 1.0): the inner wheel's load comes close to
-  zero before the determinate limit, where eq. (13) can be judged on the trusted load.
+* ``liftoff``: the centre of mass near the axle (a = 0.005 m, 0.02 m, 0.05 m), h = 0.5 m, a grippy
+  floor (f in {1.0, 1.5}), R = 1 m (quick: a = 0.005 and 0.02 m, f = 1.0): the inner wheel's load
+  comes close to zero before the determinate limit, where eq. (13) can be judged on the trusted load
+  and, at a = 0.005 m, on a detected lift-off.
 
 A ramp's row (``boundaries``, docs/schema.md) holds the predictions, which do not depend on an
 engine, and ``engines: {name: entry}`` with each engine's observations (`compare.observed`).
@@ -27,19 +28,22 @@ from robot.onsets import DEFAULT as ONSETS
 
 ENGINES = runners.ENGINES
 VERDICT_ENGINES = ("mujoco", "drake")  # the engines whose onsets are verdicts ("drake-sap": shown once)
+# MuJoCo variants that should not matter, on the same two ramps as "drake-sap": they measure the
+# sliding onset's contact-model resolution (compare.resolution), and are not part of the rows
+RESOLUTION_ENGINES = ("mujoco-halfdt", "mujoco-soft")
 LOG_RATE_HZ = 500.0  # the engines' default log rate (mujoco_model.run, drake_model.run)
 
 
 def engines_for(ramp: dict, r: float) -> tuple[str, ...]:
     """Which engines run a ramp: MuJoCo every ramp; Drake (about 7x MuJoCo's cost) the R = 1 m ramps
-    and the lift-off family; Drake's other contact approximation ("sap") the f = 0.7, R = 1 m ramps
-    at h = r and h = 0.5 m, once each, to show how much the approximation moves an onset."""
+    and the lift-off family; Drake's other contact approximation ("sap") and the MuJoCo resolution
+    variants the f = 0.7, R = 1 m ramps at h = r and h = 0.5 m, once each."""
     out = ["mujoco"]
     if ramp["radius"] == 1.0:
         out.append("drake")
         if (ramp["family"] == "boundary" and ramp["params"]["f"] == 0.7
                 and any(math.isclose(ramp["params"]["h"], h) for h in (r, 0.5))):
-            out.append("drake-sap")
+            out += ["drake-sap", *RESOLUTION_ENGINES]
     return tuple(out)
 
 
@@ -49,7 +53,9 @@ def points(quick: bool, r: float, engines: tuple[str, ...] | None = None) -> lis
     radii = (1.0,) if quick else (0.5, 1.0, 2.0)
     ramps = [{"family": "boundary", "params": {"h": h, "f": f}, "radius": R}
              for h in (r, 0.375, 0.5) for f in (0.4, 0.7) for R in radii]
-    lift = [(0.02, 1.0)] if quick else [(0.02, 1.0), (0.02, 1.5), (0.05, 1.5)]
+    # a = 0.005 m: the centre of mass almost on the axle, where the inner wheel needs almost no
+    # traction and lift-off comes closest to the determinate limit (docs/validation.md)
+    lift = [(0.02, 1.0), (0.005, 1.0)] if quick else [(0.02, 1.0), (0.02, 1.5), (0.05, 1.5), (0.005, 1.0)]
     ramps += [{"family": "liftoff", "params": {"h": 0.5, "f": f, "a": a}, "radius": 1.0} for a, f in lift]
     return [{"kind": "ramp", "engine": e, **rp} for rp in ramps for e in (engines or engines_for(rp, r))]
 
@@ -102,6 +108,7 @@ def evaluate(point: dict) -> dict:
     res, rp = out["result"], out["ramp"]
     entry = observed.observe(res, rp.radius)
     entry.update(_inner_wheel(res.params, res, entry))
+    entry.update(_liftoff_tolerances(res.params, entry))
     t_end = entry["series_end_s"]
     step = max(1, int(round(len(res.t) / max(res.t[-1], 1e-9) / 50.0)))
     series = res.to_pandas()
@@ -136,31 +143,77 @@ def _inner_wheel(p, res, entry: dict) -> dict:
     """Eq. (5) where it matters: the inner (left, 2) wheel's load as it falls towards zero.
 
     Returns the largest error of eq. (5) and of 5-ext on the engine's own state over the trusted
-    part of the ramp (as a fraction of Ns; trusted: until RELIABLE_MARGIN_S before the first sliding
-    or lift-off of any wheel), and the V|Omega| at which the trusted N2(V|Omega|), extrapolated
-    linearly over its last EXTRAP_FRACTION, reaches zero (`liftoff_extrapolated_VOmega`, with its
-    fit window)."""
+    part of the ramp (as a fraction of Ns; trusted: from RAMP_SETTLE_S until RELIABLE_MARGIN_S
+    before the first sliding or lift-off of any wheel), and the V|Omega| at which the trusted
+    N2(V|Omega|), extrapolated linearly over its last EXTRAP_FRACTION, reaches zero
+    (`liftoff_extrapolated_VOmega`, with its fit window and slope, and how far it moves when the
+    fit window is halved or doubled and when the trusted margin is doubled)."""
+    out = {"inner_trusted_until_s": None, "inner_N_err_eq5_over_Ns": None, "inner_N_err_ext_over_Ns": None,
+           "inner_N_min_trusted_N": None, "liftoff_extrapolated_VOmega": None, "liftoff_fit_VOmega": None,
+           "liftoff_fit_slope_N_per_m_s2": None, "liftoff_fit_spread": None, "liftoff_margin_spread": None}
     stops = [t for t in (entry["sliding_onset_t_s"],) if t is not None]
     stops += [e.t_s for e in res.events if e.kind == "liftoff"][:1]
-    t_stop = (min(stops) if stops else res.t[-1]) - RELIABLE_MARGIN_S
-    sel = (res.t <= t_stop) & (res.t > RAMP_SETTLE_S)
-    out = {"inner_trusted_until_s": float(t_stop), "inner_N_err_eq5_over_Ns": None,
-           "inner_N_err_ext_over_Ns": None, "inner_N_min_trusted_N": None, "liftoff_extrapolated_VOmega": None,
-           "liftoff_fit_VOmega": None}
+    t_first = min(stops) if stops else float(res.t[-1])
+    sel = (res.t <= t_first - RELIABLE_MARGIN_S) & (res.t > RAMP_SETTLE_S)
+    out["inner_trusted_until_s"] = float(t_first - RELIABLE_MARGIN_S)
     if sel.sum() < 10:
         return out
     N2 = res["N2_N"][sel]
     for key, model in (("inner_N_err_eq5_over_Ns", "5"), ("inner_N_err_ext_over_Ns", "5-ext")):
         pred = metrics.eq5_on_engine_state(p, res, model)[1][sel]
         out[key] = float(np.max(np.abs(pred - N2)) / p.Ns)
-    q = np.abs(res["V_m_s"] * res["Omega_rad_s"])[sel]
     out["inner_N_min_trusted_N"] = float(N2.min())
-    lo = q.max() - EXTRAP_FRACTION * (q.max() - q.min())
+    q_all, N2_all = np.abs(res["V_m_s"] * res["Omega_rad_s"]), res["N2_N"]
+    fit = _extrapolate(p, q_all[sel], N2)
+    if fit is None:
+        return out
+    out["liftoff_extrapolated_VOmega"], out["liftoff_fit_VOmega"], out["liftoff_fit_slope_N_per_m_s2"] = fit
+    moved = [_extrapolate(p, q_all[sel], N2, EXTRAP_FRACTION * k) for k in (0.5, 2.0)]
+    out["liftoff_fit_spread"] = max(abs(m[0] / fit[0] - 1) for m in moved if m is not None) if any(moved) else 0.0
+    narrower = (res.t <= t_first - 2 * RELIABLE_MARGIN_S) & (res.t > RAMP_SETTLE_S)
+    m = _extrapolate(p, q_all[narrower], N2_all[narrower]) if narrower.sum() >= 10 else None
+    out["liftoff_margin_spread"] = abs(m[0] / fit[0] - 1) if m is not None else 0.0
+    return out
+
+
+def _extrapolate(p, q: np.ndarray, N2: np.ndarray, fraction: float = EXTRAP_FRACTION):
+    """(V|Omega| at N2 = 0, fit window [lo, hi], slope) of a straight line through the last `fraction`
+    of the trusted V|Omega| range, or None when the data do not come near zero load or do not fall."""
+    lo = q.max() - fraction * (q.max() - q.min())
     window = q >= lo
+    if window.sum() < 3:
+        return None
     slope, icpt = np.polyfit(q[window], N2[window], 1)
-    if N2[-1] < NEAR_ZERO_FRACTION * p.Ns and slope < 0:
-        out["liftoff_extrapolated_VOmega"] = float(-icpt / slope)
-        out["liftoff_fit_VOmega"] = [float(lo), float(q.max())]
+    if not (N2[-1] < NEAR_ZERO_FRACTION * p.Ns and slope < 0):
+        return None
+    return float(-icpt / slope), [float(lo), float(q.max())], float(slope)
+
+
+def _liftoff_tolerances(p, entry: dict) -> dict:
+    """The own components of the lift-off tolerances (relative; `compare.verdicts` adds the common
+    ones): the detected lift-off's threshold spread and the quasi-static load bound (QUASI_STATIC_FRACTION
+    Ns) through the trusted load's slope; the extrapolation's fit-window and trusted-margin spreads
+    and the same load bound."""
+    out = {"liftoff_detected_tolerance": None, "liftoff_extrapolation_tolerance": None}
+    slope = entry.get("liftoff_fit_slope_N_per_m_s2")
+    loads = (QUASI_STATIC_FRACTION * p.Ns / abs(slope)) if slope else None
+
+    def comp(name, value, source="this run"):
+        return {"name": name, "value": float(value), "unit": "1", "source": source}
+
+    q = entry.get("liftoff_detected_VOmega")
+    if q is not None:
+        own = [comp("contact-loss threshold halved or doubled", entry.get("liftoff_detected_threshold_spread") or 0.0)]
+        if loads is not None:
+            own.append(comp("quasi-static load bound", loads / q, "compare.ramp.QUASI_STATIC_FRACTION"))
+        out["liftoff_detected_tolerance"] = {"components": own}
+    q = entry.get("liftoff_extrapolated_VOmega")
+    if q is not None:
+        own = [comp("fit window halved or doubled", entry["liftoff_fit_spread"]),
+               comp("trusted margin doubled", entry["liftoff_margin_spread"])]
+        if loads is not None:
+            own.append(comp("quasi-static load bound", loads / q, "compare.ramp.QUASI_STATIC_FRACTION"))
+        out["liftoff_extrapolation_tolerance"] = {"components": own}
     return out
 
 

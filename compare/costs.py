@@ -13,7 +13,8 @@ from robot.scenarios import get
 # wall time per simulated second, relative to a MuJoCo run's, from `diffdrive bench` (reference
 # integrator ~0.12 s per simulated s of the s-curve, the MuJoCo runner ~0.045 s; Drake's runner
 # 6-9x MuJoCo's, docs/drake_model.md)
-SIM_COST = {"mujoco": 1.0, "analytic": 2.7, "analytic-consistent": 2.7, "drake": 7.0, "drake-sap": 7.0}
+SIM_COST = {"mujoco": 1.0, "analytic": 2.7, "analytic-consistent": 2.7, "drake": 7.0, "drake-sap": 7.0,
+            "mujoco-halfdt": 2.0, "mujoco-soft": 1.0}
 RUNS_PER_DELTA_POINT = 2  # the U0 recalibration's usual number of runs (compare.delta_sweep)
 
 

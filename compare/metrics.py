@@ -15,35 +15,39 @@ from analytic import extended
 from robot.params import Params
 from robot.results import RunResult
 
-# Savitzky-Golay differentiation of an engine's logged V and Omega (500 Hz): a 41-sample (80 ms)
-# cubic window removes the contact solver's step-to-step noise but passes the step-steer transient
-# (yaw time constant J / D ~ 1 s)
-SG_WINDOW = 41
+# Savitzky-Golay differentiation of an engine's logged V and Omega: an 80 ms cubic window (41
+# samples at the 500 Hz log) removes the contact solver's step-to-step noise but passes the
+# step-steer transient (yaw time constant J / D ~ 1 s)
+SG_WINDOW_S = 0.08
 SG_ORDER = 3
 
 
-def derivative(t: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """dx/dt of a uniformly logged signal by Savitzky-Golay differentiation."""
+def derivative(t: np.ndarray, x: np.ndarray, window_s: float = SG_WINDOW_S) -> np.ndarray:
+    """dx/dt of a uniformly logged signal by Savitzky-Golay differentiation over `window_s`."""
     dt = float(np.median(np.diff(t)))
-    window = min(SG_WINDOW, len(x) - (1 - len(x) % 2))
+    n = int(round(window_s / dt))
+    n += 1 - n % 2  # an odd number of samples
+    window = min(n, len(x) - (1 - len(x) % 2))
     if window <= SG_ORDER:
         return np.gradient(x, t)
     return savgol_filter(x, window, SG_ORDER, deriv=1, delta=dt)
 
 
-def engine_state(res: RunResult) -> dict[str, np.ndarray]:
+def engine_state(res: RunResult, window_s: float = SG_WINDOW_S) -> dict[str, np.ndarray]:
     """V, Omega and their rates from an engine's run (rates by differentiation)."""
     t = res["t_s"]
     return {"t": t, "V": res["V_m_s"], "Omega": res["Omega_rad_s"],
-            "Vdot": derivative(t, res["V_m_s"]), "Omegadot": derivative(t, res["Omega_rad_s"])}
+            "Vdot": derivative(t, res["V_m_s"], window_s), "Omegadot": derivative(t, res["Omega_rad_s"], window_s)}
 
 
-def eq5_on_engine_state(p: Params, res: RunResult, model: str = "5") -> tuple[np.ndarray, np.ndarray]:
-    """N1, N2 predicted from the engine's own state: by eq. (5) (`model` "5") or by 5-ext."""
-    s = engine_state(res)
+def eq5_on_engine_state(p: Params, res: RunResult, model: str = "5", window_s: float = SG_WINDOW_S,
+                        **assume) -> tuple[np.ndarray, np.ndarray]:
+    """N1, N2 predicted from the engine's own state: by eq. (5) (`model` "5") or by 5-ext (with its
+    `analytic.extended.ASSUMPTIONS` switched by `assume`)."""
+    s = engine_state(res, window_s)
     if model == "5":
         return eq.normal_forces(p, s["V"], s["Omega"], s["Omegadot"])
-    N1, N2, _ = extended.normal_forces_ext(p, s["V"], s["Omega"], s["Vdot"], s["Omegadot"])
+    N1, N2, _ = extended.normal_forces_ext(p, s["V"], s["Omega"], s["Vdot"], s["Omegadot"], **assume)
     return N1, N2
 
 

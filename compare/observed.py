@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from compare import resolution
 from robot import onsets
 from robot.results import RunResult
 
@@ -34,6 +35,10 @@ from robot.results import RunResult
 POST_ONSET_S = 0.3
 # the turn is lost when A's path radius departs from the commanded one by more than this
 TURN_RADIUS_TOL = 0.05
+# s: a wheel's detected contact loss within this long after the sliding onset still counts as the
+# ramp's lift-off (the lift-off family's nearly unloaded inner wheel slides, then leaves the floor
+# 0.5-0.6 s later); the ramp's tables and recordings then run to POST_ONSET_S past it
+LIFTOFF_WINDOW_S = 1.0
 # the detector's own resolution: how far the sliding onset moves when its creep factor is divided
 # and multiplied by this (a soft contact's sliding develops over a finite time, so no threshold is
 # exact; the largest move is part of the onset's tolerance)
@@ -97,6 +102,21 @@ def threshold_spread(res: RunResult, q_onset: float, s: onsets.OnsetSettings = o
     return max(moves)
 
 
+def liftoff_spread(res: RunResult, t_lift: float, s: onsets.OnsetSettings = onsets.DEFAULT) -> float:
+    """The largest relative move of the detected lift-off's V |Omega| when the contact-loss threshold
+    (lift_off_frac Ns) is halved or doubled (a variant that finds none counts as no move)."""
+    q0 = _VOmega(res, t_lift)
+    moves = [0.0]
+    for factor in (0.5, THRESHOLD_FACTOR):
+        frac = s.lift_off_frac * factor
+        found = onsets.detect(res.params, res.columns, s.replace(lift_off_frac=frac,
+                                                                 lift_on_frac=max(s.lift_on_frac, 2 * frac)))
+        e = found.first("liftoff")
+        if e is not None:
+            moves.append(abs(_VOmega(res, e.t_s) / q0 - 1.0))
+    return max(moves)
+
+
 def observe(res: RunResult, radius: float) -> dict:
     """One engine's entry of a ramp's ``boundaries`` row (see the module docstring); also the
     time `series_end_s` at which the ramp's tables and recordings end."""
@@ -110,7 +130,8 @@ def observe(res: RunResult, radius: float) -> dict:
            "first_saturation_VOmega": _VOmega(res, sat.t_s) if sat else None,
            "first_saturation_wheel": sat.data["wheel"] if sat else None,
            "first_saturation_lateral_share": sat.data["lateral_share"] if sat else None,
-           "liftoff_VOmega": None, "liftoff_wheel": None}
+           "liftoff_VOmega": None, "liftoff_wheel": None, "liftoff_detected_VOmega": None,
+           "liftoff_detected_wheel": None, "liftoff_after_sliding": None, "sliding_onset_log_rate_move": None}
     first_t = min([e.t_s for e in (slide, lift) if e is not None], default=None)
     if lift is not None and lift.t_s == first_t:  # a wheel left the floor before any slid
         out.update(sliding_onset_kind="liftoff", liftoff_VOmega=_VOmega(res, lift.t_s),
@@ -127,7 +148,14 @@ def observe(res: RunResult, radius: float) -> dict:
         out["sliding_mode"] = ("both_wheels" if other is not None and other.t_s - slide.t_s <= POST_ONSET_S
                                else "one_wheel")
         out["sliding_onset_threshold_spread"] = threshold_spread(res, out["sliding_onset_VOmega"])
-    out["series_end_s"] = min((first_t + POST_ONSET_S) if first_t is not None else np.inf, float(res["t_s"][-1]))
+        out["sliding_onset_log_rate_move"] = resolution.onset_log_rate_move(res, out["sliding_onset_VOmega"])
+    end = (first_t + POST_ONSET_S) if first_t is not None else np.inf
+    if lift is not None and first_t is not None and lift.t_s <= first_t + LIFTOFF_WINDOW_S:
+        out.update(liftoff_detected_VOmega=_VOmega(res, lift.t_s), liftoff_detected_wheel=lift.data["wheel"],
+                   liftoff_after_sliding=slide is not None and slide.t_s < lift.t_s,
+                   liftoff_detected_threshold_spread=liftoff_spread(res, lift.t_s))
+        end = max(end, lift.t_s + POST_ONSET_S)
+    out["series_end_s"] = min(end, float(res["t_s"][-1]))
     t_lost, why = turn_lost(res, radius)
     if t_lost is not None and t_lost <= out["series_end_s"]:
         out.update(turn_lost_VOmega=_VOmega(res, t_lost), turn_lost_criterion=why)

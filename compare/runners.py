@@ -11,6 +11,7 @@ from compare.ramp import Ramp, ramp_rate, ramp_scenario
 from drake_model.run import run as run_drake
 from drake_model.settings import DEFAULT as DRAKE_DEFAULT
 from mujoco_model.run import run as run_mujoco  # imported here: forked sweep workers inherit its compiled kernel
+from mujoco_model.settings import DEFAULT as MUJOCO_DEFAULT
 from robot.errors import UserError
 from robot.params import Params
 from robot.results import RunResult
@@ -20,9 +21,15 @@ ANALYTIC_MODELS = {"analytic": "as_printed", "analytic-consistent": "consistent"
 
 
 # the contact engines the study can run, and the settings they run with: "drake" is Drake with its
-# default ("lagged") contact approximation, "drake-sap" the same plant with the "sap" approximation
+# default ("lagged") contact approximation, "drake-sap" the same plant with the "sap" approximation;
+# "mujoco-halfdt" and "mujoco-soft" are MuJoCo with its timestep halved and its contact time constant
+# doubled: variants that should not matter, run to measure the cross-check's resolution
+# (compare.resolution)
 ENGINE_SETTINGS = {"mujoco": None, "drake": None,
-                   "drake-sap": DRAKE_DEFAULT.replace(discrete_contact_approximation="sap")}
+                   "drake-sap": DRAKE_DEFAULT.replace(discrete_contact_approximation="sap"),
+                   "mujoco-halfdt": MUJOCO_DEFAULT.replace(timestep=MUJOCO_DEFAULT.timestep / 2),
+                   "mujoco-soft": MUJOCO_DEFAULT.replace(solref=(2 * MUJOCO_DEFAULT.solref[0],
+                                                                 MUJOCO_DEFAULT.solref[1]))}
 ENGINES = tuple(ENGINE_SETTINGS)
 
 
@@ -35,7 +42,7 @@ def run(model: str, p: Params, scenario: Scenario, duration_s: float | None = No
         return res
     if model not in ENGINE_SETTINGS:
         raise UserError(f"unknown model {model!r}; known: {', '.join((*ENGINES, *ANALYTIC_MODELS))}")
-    engine = run_mujoco if model == "mujoco" else run_drake
+    engine = run_mujoco if model.startswith("mujoco") else run_drake
     res = engine(p, scenario.path, voltages=scenario.open_loop,
                  duration_s=scenario.duration_s if duration_s is None else duration_s,
                  x_stop=scenario.x_stop, start=scenario.start, initial_velocity=scenario.initial_velocity,

@@ -17,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from compare import boundaries, delta_sweep, metrics, runners, verdicts
+from compare import assumptions, boundaries, delta_sweep, metrics, resolution, runners, verdicts
 from compare.costs import point_cost
 from compare.curves import extended_curves
 from compare.errata import errata
@@ -35,7 +35,7 @@ from robot.scenarios import get
 SCENARIO_MODELS = {
     "static": ("mujoco", "drake", "analytic"),
     "straight": ("mujoco", "drake"),
-    "step-steer": ("mujoco", "drake", "analytic", "analytic-consistent"),
+    "step-steer": ("mujoco", "drake", "analytic", "analytic-consistent", *resolution.CONTACT_VARIANTS),
     "s-curve": ("mujoco", "analytic", "analytic-consistent"),
 }
 MODELS = ("mujoco", "analytic", "analytic-consistent")  # the delta sweep's models
@@ -83,10 +83,13 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
     stage2 += boundaries.points(quick, p.r)
     sweeps = run_points(_work, stage2, jobs, "sweeps", _describe, cost=point_cost, **pool)
     failures = [{"point": o.point, "error": o.error} for o in runs + sweeps if not o.ok]
-    ramps = [(o.point, o.value) for o in sweeps if o.ok and o.point["kind"] == "ramp"]
+    every_ramp = [(o.point, o.value) for o in sweeps if o.ok and o.point["kind"] == "ramp"]
+    ramps = [(pt, v) for pt, v in every_ramp if v["engine"] not in boundaries.RESOLUTION_ENGINES]
+    variant_ramps = [(pt, v) for pt, v in every_ramp if v["engine"] in boundaries.RESOLUTION_ENGINES]
     summary, checks = _summarise(p, mode, by, [o.value for o in sweeps if o.ok and o.point["kind"] == "delta"],
-                                 ramps, failures, command)
-    write_study(out_dir, summary, by, checks, ramps, t_start)
+                                 ramps, variant_ramps, failures, command)
+    written = {k: v for k, v in by.items() if k[1] not in resolution.CONTACT_VARIANTS}  # variants: measured only
+    write_study(out_dir, summary, written, checks, ramps, t_start)
     passed = sum(v["passed"] for v in summary["verdicts"])
     print(f"study written to {out_dir}: {passed}/{len(summary['verdicts'])} verdicts passed, {len(failures)} failed "
           f"point(s), {summary['wall_s']:.0f} s", file=sys.stderr)
@@ -95,17 +98,14 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
     return summary
 
 
-def _summarise(p: Params, mode: str, by: dict, delta_rows: list, ramps: list, failures: list,
-               command: str) -> tuple[dict, dict]:
+def _summarise(p: Params, mode: str, by: dict, delta_rows: list, ramps: list, variant_ramps: list,
+               failures: list, command: str) -> tuple[dict, dict]:
     """summary.json's content (docs/schema.md) from the stages' results, and the checks' extra
     products that only go into tables (eq. 5 rows and series, Fig. 6's curves)."""
-    checks = verdicts.scenario_checks(p, by)
-    tolerances = {}
-    if all((s, e) in by for s in ("static", "straight") for e in ENGINES):
-        tolerances["cross_engine"] = cross_engine(p, {e: by[("static", e)] for e in ENGINES},
-                                                  {e: by[("straight", e)] for e in ENGINES})
     boundary_rows = ramp_rows(ramps)
-    all_verdicts = checks["verdicts"] + verdicts.onset_verdicts(boundary_rows)
+    tolerances = measured_tolerances(p, by, boundary_rows, variant_ramps)
+    checks = verdicts.scenario_checks(p, by, tolerances)
+    all_verdicts = checks["verdicts"] + verdicts.onset_verdicts(boundary_rows, tolerances)
     verdicts.confirm(all_verdicts, tolerances.get("cross_engine"))
     checks["extended_curves"] = extended_curves(p, boundary_rows)
     summary = {
@@ -118,6 +118,9 @@ def _summarise(p: Params, mode: str, by: dict, delta_rows: list, ramps: list, fa
         "delta_sweep": delta_rows,
         "paths": {s: get(s).path.describe() for s in SCENARIO_MODELS},
         "tolerances": tolerances,
+        "assumptions": assumptions.table(p, by.get(("step-steer", "mujoco")), next(
+            (pt_params for pt_params in (r and {"h": r["h_m"], "f": r["f"], "a": r["a_m"]}
+                                         for r in boundary_rows if r["family"] == "liftoff")), None)),
         "failures": failures,
         "params": p.to_dict(),
         "mujoco_settings": next((r.extra.get("mujoco_settings") for (s, mdl), r in by.items() if mdl == "mujoco"),
@@ -132,3 +135,31 @@ def _summarise(p: Params, mode: str, by: dict, delta_rows: list, ramps: list, fa
         "wall_s": None,
     }
     return summary, checks
+
+
+def measured_tolerances(p: Params, by: dict, rows: list[dict], variant_ramps: list) -> dict:
+    """summary.json ``tolerances``: every tolerance that is the same for all cases, from its measured
+    components (`compare.resolution`): ``cross_engine``; ``eq5_rms``, ``eq5_max`` (fractions of Ns,
+    from the step-steer runs); ``onset_common`` (relative, added to each ramp's own resolution)."""
+    out = {}
+    if all((s, e) in by for s in ("static", "straight") for e in ENGINES):
+        out["cross_engine"] = cross_engine(p, {e: by[("static", e)] for e in ENGINES},
+                                           {e: by[("straight", e)] for e in ENGINES})
+    cross = out.get("cross_engine")
+    cross_loads = ([{**c, "name": f"cross-engine: {c['name']}"} for c in cross["components"] if "N" in c["name"]]
+                   if cross else [])
+    base = by.get(("step-steer", "mujoco"))
+    if base is not None:
+        variants = {m: by[("step-steer", m)] for m in resolution.CONTACT_VARIANTS if ("step-steer", m) in by}
+        rms, mx = resolution.eq5_components(p, base, variants)
+        loads = max(cross_loads, key=lambda c: c["value"]) if cross_loads else None
+        out["eq5_rms"] = resolution.combine(rms + ([loads] if loads else []), "1 (of Ns)")
+        out["eq5_max"] = resolution.combine(mx + ([loads] if loads else []), "1 (of Ns)")
+    pairs: dict[str, list] = {}
+    for _pt, v in variant_ramps:
+        pairs.setdefault(v["engine"], []).append((v["row"], v["entry"]))
+    common = resolution.onset_contact_components(rows, pairs)
+    if cross:
+        common.append({**max(cross["components"], key=lambda c: c["value"]), "name": "cross-engine disagreement"})
+    out["onset_common"] = resolution.combine(common)
+    return out

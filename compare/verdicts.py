@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import pandas as pd
 
-from compare import boundaries, metrics
-from compare.tolerances import EQ5_MAX_TOL, EQ5_RMS_TOL, ONSET_RATIO_TOL, engines_agree
+from compare import boundaries, metrics, resolution
+from compare.tolerances import engines_agree
 from robot.params import Params
 from robot.results import RunResult
 from robot.scenarios import get
@@ -20,7 +20,7 @@ EQ5_SCENARIOS = ("step-steer", "s-curve")
 SETTLE_S = 0.1  # s: rows before this are left out of the eq. (5) metrics (the start transient)
 
 
-def scenario_checks(p: Params, by: dict) -> dict:
+def scenario_checks(p: Params, by: dict, tolerances: dict) -> dict:
     """Eq. (5) and 5-ext on each engine's own state, and eq. (3)'s two readings against MuJoCo, on
     the scenario runs `by` ({(scenario, model): RunResult}): the verdicts, the ``eq5`` rows and
     per-engine series, the ``gyroscopic`` and ``trajectory`` rows."""
@@ -32,7 +32,7 @@ def scenario_checks(p: Params, by: dict) -> dict:
         for engine in ENGINES:
             m = by.get((scenario, engine))
             if m is not None:
-                eq5_rows += _eq5(p, scenario, m, a, verdicts, engine)
+                eq5_rows += _eq5(p, scenario, m, a, verdicts, engine, tolerances)
                 eq5_series[(scenario, engine)] = eq5_on_state_table(p, m)
         m = by.get((scenario, "mujoco"))
         if m is None:
@@ -45,29 +45,36 @@ def scenario_checks(p: Params, by: dict) -> dict:
             "eq5_series": eq5_series}
 
 
-def verdict(equation, scenario, metric, value, tolerance, unit, passed=None, engine="mujoco") -> dict:
+def verdict(equation, scenario, metric, value, tolerance, unit, passed=None, engine="mujoco",
+            tolerance_name: str = "") -> dict:
+    """A verdict row; `tolerance_name` says where its tolerance and its components are written
+    (a key of summary.json ``tolerances``, or a ramp entry's key)."""
     ok = (abs(value) <= tolerance) if passed is None else passed
     return {"equation": equation, "engine": engine, "scenario": scenario, "metric": metric, "value": float(value),
-            "tolerance": float(tolerance), "unit": unit, "passed": bool(ok), "confirmed": None}
+            "tolerance": float(tolerance), "tolerance_name": tolerance_name, "unit": unit, "passed": bool(ok),
+            "confirmed": None}
 
 
-def _eq5(p: Params, scenario: str, m: RunResult, a: RunResult, verdicts: list, engine: str) -> list[dict]:
-    """Eq. (5) and 5-ext on the engine's own state, and eq. (5) as the analytic run has it."""
+def _eq5(p: Params, scenario: str, m: RunResult, a: RunResult, verdicts: list, engine: str,
+         tolerances: dict) -> list[dict]:
+    """Eq. (5) and 5-ext on the engine's own state, and eq. (5) as the analytic run has it; the
+    tolerances are the measured ``eq5_rms`` and ``eq5_max``."""
     mask = m.t > SETTLE_S
     meas = (m["N1_N"], m["N2_N"])
+    rms, mx = tolerances["eq5_rms"]["value"], tolerances["eq5_max"]["value"]
     rows = []
     for eqn, label in (("5", "5"), ("5-ext", "5-ext")):
         err = metrics.force_errors(p, metrics.eq5_on_engine_state(p, m, label), meas, mask)
         rows.append({"scenario": scenario, "engine": engine, "equation": eqn, "against": "engine_state", **err})
-        verdicts.append(verdict(eqn, scenario, "N_rms_over_Ns", err["N_rms_over_Ns"], EQ5_RMS_TOL, "1",
-                                 engine=engine))
-        verdicts.append(verdict(eqn, scenario, "N_max_over_Ns", err["N_max_over_Ns"], EQ5_MAX_TOL, "1",
-                                 engine=engine))
+        verdicts.append(verdict(eqn, scenario, "N_rms_over_Ns", err["N_rms_over_Ns"], rms, "1", engine=engine,
+                                tolerance_name="eq5_rms"))
+        verdicts.append(verdict(eqn, scenario, "N_max_over_Ns", err["N_max_over_Ns"], mx, "1", engine=engine,
+                                tolerance_name="eq5_max"))
     run_pred = (metrics.on_grid(a, "N1_N", m.t), metrics.on_grid(a, "N2_N", m.t))
     err = metrics.force_errors(p, run_pred, meas, mask)
     rows.append({"scenario": scenario, "engine": engine, "equation": "5", "against": "analytic_run", **err})
-    verdicts.append(verdict("5", scenario, "N_rms_over_Ns_run", err["N_rms_over_Ns"], EQ5_RMS_TOL, "1",
-                             engine=engine))
+    verdicts.append(verdict("5", scenario, "N_rms_over_Ns_run", err["N_rms_over_Ns"], rms, "1", engine=engine,
+                            tolerance_name="eq5_rms"))
     return rows
 
 
@@ -117,36 +124,68 @@ def ramp_label(r: dict) -> str:
     return f"{r['family']} h={r['h_m']:g} f={r['f']:g} a={r['a_m']:g} R={r['radius_m']:g}"
 
 
-def onset_verdicts(rows: list[dict]) -> list[dict]:
+def onset_tolerance(row: dict, entry: dict, common: dict) -> dict:
+    """A ramp's onset tolerance in one engine (relative), by `compare.resolution.combine`: the ramp's
+    own resolution, the detector's threshold spread and log-rate move on this run, and the common
+    contact-model and cross-engine components."""
+    own = [{"name": "ramp resolution", "value": row["onset_resolution"], "unit": "1",
+            "source": "compare.boundaries.onset_resolution"},
+           {"name": "detector threshold halved or doubled", "value": entry["sliding_onset_threshold_spread"] or 0.0,
+            "unit": "1", "source": "this run"},
+           {"name": "log rate halved", "value": entry.get("sliding_onset_log_rate_move") or 0.0, "unit": "1",
+            "source": "this run"}]
+    return resolution.combine(own + common["components"])
+
+
+def onset_verdicts(rows: list[dict], tolerances: dict) -> list[dict]:
     """Per ramp and engine: eq. (8) and the determinate limit against the sliding onset (tolerance:
-    the ramp's resolution plus the detector's threshold spread on this run), whether the sliding
-    mode is the one the limit's binding constraint predicts, and on the lift-off family eq. (5),
-    5-ext on the inner wheel's trusted load and eqs. (13), 13-ext against its extrapolated lift-off."""
+    `onset_tolerance`, written into the entry as ``onset_tolerance``), whether the sliding mode is the
+    one the limit's binding constraint predicts, and on the lift-off family eq. (5), 5-ext on the
+    inner wheel's trusted load and eqs. (13), 13-ext against its detected lift-off (if any) and its
+    extrapolated lift-off (tolerances in the entry: ``liftoff_detected_tolerance``,
+    ``liftoff_extrapolation_tolerance``)."""
     out = []
-    for r in rows:
+    for i, r in enumerate(rows):
         where = ramp_label(r)
         for engine, e in r["engines"].items():
             if engine not in boundaries.VERDICT_ENGINES:
                 continue
+            at = f"boundaries[{i}].engines.{engine}"
             obs = e["sliding_onset_VOmega"] if e["sliding_onset_kind"] != "liftoff" else None
             if obs is not None:
-                tol = r["onset_resolution"] + (e["sliding_onset_threshold_spread"] or 0.0)
+                e["onset_tolerance"] = onset_tolerance(r, e, tolerances["onset_common"])
+                tol = e["onset_tolerance"]["value"]
                 for eqn, pred in (("8", r["eq8_slip_VOmega"]), ("turn-limit", r["limit_VOmega"])):
                     q = boundaries.ratio(pred, obs)
                     if q is not None:
-                        out.append(verdict(eqn, where, "onset_ratio", q, tol, "1", abs(q - 1) <= tol, engine))
+                        out.append(verdict(eqn, where, "onset_ratio", q, tol, "1", abs(q - 1) <= tol, engine,
+                                           f"{at}.onset_tolerance"))
             match = boundaries.binding_matches(r, e)
             if match is not None:
-                out.append(verdict("turn-limit", where, "binding_matches", float(match), 0.0, "1", match, engine))
-            if r["family"] != "liftoff":
-                continue
-            for eqn, key in (("5", "inner_N_err_eq5_over_Ns"), ("5-ext", "inner_N_err_ext_over_Ns")):
-                if e[key] is not None:
-                    out.append(verdict(eqn, where, "inner_N_max_over_Ns", e[key], EQ5_MAX_TOL, "1", engine=engine))
-            lift_obs = e["liftoff_extrapolated_VOmega"]
-            for eqn, pred in (("13", r["eq13_liftoff_VOmega"]), ("13-ext", r["ext_liftoff_VOmega"])):
-                q = boundaries.ratio(pred, lift_obs)
-                if q is not None:
-                    out.append(verdict(eqn, where, "onset_ratio", q, ONSET_RATIO_TOL, "1",
-                                        abs(q - 1) <= ONSET_RATIO_TOL, engine))
+                out.append(verdict("turn-limit", where, "binding_matches", float(match), 0.0, "1", match, engine,
+                                   "exact"))
+            if r["family"] == "liftoff":
+                out += _liftoff_verdicts(r, e, where, engine, at, tolerances)
+    return out
+
+
+def _liftoff_verdicts(r: dict, e: dict, where: str, engine: str, at: str, tolerances: dict) -> list[dict]:
+    out = []
+    mx = tolerances["eq5_max"]["value"]
+    for eqn, key in (("5", "inner_N_err_eq5_over_Ns"), ("5-ext", "inner_N_err_ext_over_Ns")):
+        if e[key] is not None:
+            out.append(verdict(eqn, where, "inner_N_max_over_Ns", e[key], mx, "1", engine=engine,
+                               tolerance_name="eq5_max"))
+    common = tolerances["onset_common"]["components"]
+    for metric, obs_key, tol_key in (("onset_ratio", "liftoff_detected_VOmega", "liftoff_detected_tolerance"),
+                                     ("onset_ratio_extrapolated", "liftoff_extrapolated_VOmega",
+                                      "liftoff_extrapolation_tolerance")):
+        if e.get(obs_key) is None or e.get(tol_key) is None:
+            continue
+        e[tol_key] = resolution.combine(e[tol_key]["components"] + common)
+        tol = e[tol_key]["value"]
+        for eqn, pred in (("13", r["eq13_liftoff_VOmega"]), ("13-ext", r["ext_liftoff_VOmega"])):
+            q = boundaries.ratio(pred, e[obs_key])
+            if q is not None:
+                out.append(verdict(eqn, where, metric, q, tol, "1", abs(q - 1) <= tol, engine, f"{at}.{tol_key}"))
     return out

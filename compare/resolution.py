@@ -1,0 +1,121 @@
+"""Measured resolutions of the cross-check: what the contact model and the comparison pipeline change
+when they should not matter. Every tolerance of a verdict is built here, from these components,
+by one rule (`combine`); none is computed from the residual of the criterion it judges.
+
+Components (each a dict ``{name, value, unit, source}``; summary.json ``tolerances``):
+
+* contact model: the engine's timestep halved and its contact time constant doubled
+  (`runners.ENGINE_SETTINGS` "mujoco-halfdt", "mujoco-soft"), on the step-steer run (the normal forces)
+  and on two quasi-static ramps (the sliding onset);
+* pipeline: the Savitzky-Golay derivative window halved and doubled, the log rate halved (the
+  prediction of eq. (5) / 5-ext on the engine's own state; the sliding onset detected on every
+  second row);
+* the two engines' disagreement where physics leaves the solver no choice (static and straight
+  runs, `compare.tolerances.cross_engine`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from compare import metrics
+from robot import onsets
+from robot.params import Params
+from robot.results import RunResult
+
+RULE = "sum"  # components add: each is a worst-case move of the compared quantity
+CONTACT_VARIANTS = {"mujoco-halfdt": "engine timestep halved", "mujoco-soft": "contact time constant doubled"}
+WINDOW_FACTORS = (0.5, 2.0)  # the derivative window is halved and doubled
+LOG_DECIMATION = 2  # the log rate is halved: every second row
+SETTLE_S = 0.1  # s: the start transient left out, as in the eq. (5) metrics
+
+
+def combine(components: list[dict], unit: str = "1") -> dict:
+    """A tolerance from its components, by RULE: ``{value, unit, rule, components}``."""
+    return {"value": float(sum(c["value"] for c in components)), "unit": unit, "rule": RULE,
+            "components": components}
+
+
+def _component(name: str, value: float, unit: str, source: str) -> dict:
+    return {"name": name, "value": float(value), "unit": unit, "source": source}
+
+
+def _errors(a: np.ndarray, b: np.ndarray, scale: float) -> tuple[float, float]:
+    d = np.abs(np.asarray(a) - np.asarray(b)) / scale
+    return float(np.sqrt(np.mean(d**2))), float(np.max(d))
+
+
+def _subsampled(res: RunResult, every: int) -> RunResult:
+    return RunResult(res.scenario, res.model, res.params, {c: v[::every] for c, v in res.columns.items()},
+                     res.events, res.extra)
+
+
+def eq5_components(p: Params, base: RunResult, variants: dict[str, RunResult]) -> tuple[list, list]:
+    """The eq. (5) tolerances' components (fractions of Ns), rms and max: how much the engine's normal
+    forces move under the contact variants, and how much the prediction on its state (eq. 5 and
+    5-ext, the larger) moves under the pipeline variants."""
+    t = base["t_s"]
+    sel = t > SETTLE_S
+    rms, mx = [], []
+    source = f"{base.scenario} run of {base.model}"
+    for label, run in variants.items():
+        errs = [_errors(np.interp(t[sel], run["t_s"], run[k]), base[k][sel], p.Ns) for k in ("N1_N", "N2_N")]
+        what = CONTACT_VARIANTS.get(label, label)
+        rms.append(_component(f"contact: {what}", max(e[0] for e in errs), "1 (of Ns)", f"{source} vs {label}"))
+        mx.append(_component(f"contact: {what}", max(e[1] for e in errs), "1 (of Ns)", f"{source} vs {label}"))
+    for name, moved in (("pipeline: derivative window halved or doubled", _window_moves(p, base, sel)),
+                        ("pipeline: log rate halved", _log_rate_moves(p, base))):
+        rms.append(_component(name, moved[0], "1 (of Ns)", source))
+        mx.append(_component(name, moved[1], "1 (of Ns)", source))
+    return rms, mx
+
+
+def _window_moves(p: Params, res: RunResult, sel) -> tuple[float, float]:
+    out = []
+    for model in ("5", "5-ext"):
+        nominal = metrics.eq5_on_engine_state(p, res, model)
+        for factor in WINDOW_FACTORS:
+            moved = metrics.eq5_on_engine_state(p, res, model, metrics.SG_WINDOW_S * factor)
+            out += [_errors(a[sel], b[sel], p.Ns) for a, b in zip(moved, nominal, strict=True)]
+    return max(e[0] for e in out), max(e[1] for e in out)
+
+
+def _log_rate_moves(p: Params, res: RunResult) -> tuple[float, float]:
+    slow = _subsampled(res, LOG_DECIMATION)
+    sel = slow["t_s"] > SETTLE_S
+    out = []
+    for model in ("5", "5-ext"):
+        nominal = [x[::LOG_DECIMATION] for x in metrics.eq5_on_engine_state(p, res, model)]
+        moved = metrics.eq5_on_engine_state(p, slow, model)
+        out += [_errors(a[sel], b[sel], p.Ns) for a, b in zip(moved, nominal, strict=True)]
+    return max(e[0] for e in out), max(e[1] for e in out)
+
+
+def onset_log_rate_move(res: RunResult, q_onset: float) -> float | None:
+    """Relative move of the sliding onset's V |Omega| when the run is read at half its log rate
+    (the same detector on every second row); None if the decimated run shows no sliding."""
+    slow = _subsampled(res, LOG_DECIMATION)
+    e = onsets.detect(res.params, slow.columns).first("sliding_onset")
+    if e is None:
+        return None
+    i = int(np.searchsorted(res["t_s"], e.t_s))
+    return abs(abs(res["V_m_s"][i] * res["Omega_rad_s"][i]) / q_onset - 1.0)
+
+
+def onset_contact_components(base_rows: list[dict], variant_entries: dict[str, list[tuple[dict, dict]]]) -> list:
+    """The sliding onset's contact-model components (relative): the largest move of the onset between
+    the engine's default and each contact variant, over the ramps the variants ran."""
+    out = []
+    for label, pairs in variant_entries.items():
+        moves, where = [], []
+        for row, entry in pairs:
+            base = next((r for r in base_rows if r["h_m"] == row["h_m"] and r["f"] == row["f"]
+                         and r["a_m"] == row["a_m"] and r["radius_m"] == row["radius_m"]), None)
+            q0 = base and base["engines"]["mujoco"]["sliding_onset_VOmega"]
+            if q0 and entry["sliding_onset_VOmega"]:
+                moves.append(abs(entry["sliding_onset_VOmega"] / q0 - 1.0))
+                where.append(f"h={row['h_m']:g} f={row['f']:g} R={row['radius_m']:g}")
+        if moves:
+            out.append(_component(f"contact: {CONTACT_VARIANTS.get(label, label)}", max(moves), "1",
+                                  f"mujoco vs {label} ramps ({', '.join(where)})"))
+    return out
