@@ -30,12 +30,7 @@ def errata(p: Params, gyro: list[dict], rows: list[dict]) -> list[dict]:
          "reduce to (m1+2mk) h V |Omega| / (2 l) <= Ns, the N_k = 0 boundary of eq. (5)", "evidence":
          "tests/test_analytic_equations.py::test_boundaries_12_13_against_the_models_own_normal_forces"},
     ]
-    for r in gyro:
-        if r["metric"] == "Omega_rms_rad_s":
-            items.append({"where": "eq. (3)", "what": "the Omega^2 and V Omega terms carry m1; with C1 the whole "
-                          "robot's centre of mass (as J and eq. 5 take it) they carry m1 + 2 mk",
-                          "evidence": f"{r['scenario']}: yaw-rate rms difference to MuJoCo {r['as_printed']:.4f} rad/s "
-                                      f"as printed vs {r['consistent']:.5f} rad/s consistent"})
+    items += _gyroscopic_erratum(gyro)
     items.append({"where": "eq. (4)", "what": "with one wheel at rest the reaction -n c i_k does not keep it at rest; "
                   "the implementation takes the constraint reaction (equal to -n c i_k when both wheels are at rest)",
                   "evidence": "docs/model.md, tests/test_analytic_equations.py::test_one_wheel_at_rest_pivots"})
@@ -43,9 +38,30 @@ def errata(p: Params, gyro: list[dict], rows: list[dict]) -> list[dict]:
     items.append({"where": "eq. (9)", "what": "proportional line following on this robot is stable only with the "
                   "sensor bar far ahead of the axle, whatever the gain; the paper gives neither the sensor position "
                   "nor the unit of k", "evidence": f"Routh-Hurwitz bound d > {dmax:.2f} m at the run's speeds "
-                  "(eq. 3 as printed); we use d = 2 m and k per centimetre (docs/path_sensor_controller.md)"})
+                  f"(eq. 3 as printed); the study uses d = {p.sensor_distance:g} m and k per "
+                  f"{p.delta_unit * 100:g} cm (docs/path_sensor_controller.md)"})
     items += _onset_errata(rows)
     return items
+
+
+DECIDING = ("step-steer", "Omega_rms_rad_s")  # the open-loop step steer's yaw rate: no controller in the loop
+
+
+def _gyroscopic_erratum(gyro: list[dict]) -> list[dict]:
+    """Eq. (3)'s two readings against MuJoCo on every metric of every scenario, and which one decides:
+    the open-loop step steer's yaw rate (the clean test of the yaw dynamics; in the closed-loop
+    s-curve the controller corrects the yaw error and hides it)."""
+    decide = next((r for r in gyro if (r["scenario"], r["metric"]) == DECIDING), None)
+    if decide is None:
+        return []
+    closer = decide["closer"]
+    terms = "m1" if closer == "as_printed" else "m1 + 2 mk"
+    every = "; ".join(f"{r['scenario']} {r['metric']}: as printed {r['as_printed']:.4g}, consistent "
+                      f"{r['consistent']:.4g} ({r['closer'].replace('_', ' ')} closer)" for r in gyro)
+    return [{"where": "eq. (3)", "what": "the Omega^2 and V Omega terms carry m1; with C1 the whole robot's centre of "
+             f"mass (as J and eq. 5 take it) they carry m1 + 2 mk. The open-loop step steer's yaw rate decides (no "
+             f"controller hides the yaw dynamics there): the {closer.replace('_', ' ')} reading ({terms}) is closer",
+             "evidence": every}]
 
 
 def _onset_errata(rows: list[dict]) -> list[dict]:
