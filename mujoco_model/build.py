@@ -34,7 +34,7 @@ from robot.mass_layout import (  # noqa: F401  (re-exported: tests and studies i
     mass_properties,
 )
 from robot.params import Params
-from robot.path import Path
+from robot.path import PAPER_START, Path
 
 WHEEL_NAMES = ("wheel_right", "wheel_left")  # wheel 1 (y1 = -l), wheel 2 (y1 = +l)
 SENSOR_NAMES = ("contact_wheel_right", "contact_wheel_left", "contact_caster")
@@ -67,17 +67,30 @@ def build_spec(p: Params, path: Path | None = None, settings: MujocoSettings | N
                start: tuple[float, float, float] | None = None) -> mujoco.MjSpec:
     """The robot on the floor as an `MjSpec` (not compiled). `path` is drawn on the floor (visual only).
 
-    `start`: pose (x, y, psi) of A; default the path's start or the paper's (0.3 m, 1 m, 0).
+    `start`: pose (x, y, psi) of A; default the path's start or the paper's (`PAPER_START`).
     """
     if not isinstance(p, Params):
         raise UserError(f"build_spec needs a Params object, got {type(p).__name__}")
     s = settings or DEFAULT
     mp = mass_properties(p)
     if start is None:
-        start = path.start if path is not None else (0.3, 1.0, 0.0)
+        start = path.start if path is not None else PAPER_START
     x0, y0, psi0 = (float(v) for v in start)
 
     spec = mujoco.MjSpec()
+    _set_options(spec, p, s)
+    _add_defaults(spec, p, s)
+    _add_floor(spec, p, path, (x0, y0))
+    chassis = _add_chassis(spec, p, s, mp, (x0, y0, psi0))
+    for name, side in zip(WHEEL_NAMES, (-1.0, 1.0), strict=True):
+        _add_wheel(spec, chassis, name, side, p, s, mp)
+    _add_actuators(spec, p, s)
+    _add_sensors(spec)
+    return spec
+
+
+def _set_options(spec: mujoco.MjSpec, p: Params, s: MujocoSettings) -> None:
+    """Model name, compiler flags and the solver options of `s`."""
     spec.modelname = "diffdrive_bartenev2011"
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
     spec.compiler.autolimits = True
@@ -92,8 +105,10 @@ def build_spec(p: Params, path: Path | None = None, settings: MujocoSettings | N
     opt.noslip_iterations = s.noslip_iterations
     opt.iterations = s.iterations
     opt.tolerance = s.tolerance
-    _add_defaults(spec, p, s)
 
+
+def _add_floor(spec: mujoco.MjSpec, p: Params, path: Path | None, xy: tuple[float, float]) -> None:
+    """The rough floor plane (friction f), a light above `xy` and the drawn path (if any)."""
     wb = spec.worldbody
     floor = wb.add_geom()
     floor.name = "floor"
@@ -103,12 +118,18 @@ def build_spec(p: Params, path: Path | None = None, settings: MujocoSettings | N
     floor.friction = [p.f, 0.0, 0.0]
     floor.rgba = [0.82, 0.82, 0.78, 1]
     light = wb.add_light()
-    light.pos = [x0, y0, 4.0]
+    light.pos = [xy[0], xy[1], 4.0]
     light.dir = [0, 0, -1]
     if path is not None:
         _draw_path(wb, path)
 
-    chassis = wb.add_body()
+
+def _add_chassis(spec: mujoco.MjSpec, p: Params, s: MujocoSettings, mp: MassProperties,
+                 pose: tuple[float, float, float]):
+    """The chassis on its free joint at `pose` (x, y, psi of A): its inertia, the visual plate, the
+    smooth caster sphere at C2 and the sites A, C1, C5."""
+    x0, y0, psi0 = pose
+    chassis = spec.worldbody.add_body()
     chassis.name = "chassis"
     chassis.pos = [x0, y0, p.r]
     chassis.quat = [np.cos(psi0 / 2), 0, 0, np.sin(psi0 / 2)]
@@ -138,38 +159,47 @@ def build_spec(p: Params, path: Path | None = None, settings: MujocoSettings | N
         site.pos = pos
         site.size = [0.01, 0, 0]
         site.group = 4
+    return chassis
 
-    for name, side in zip(WHEEL_NAMES, (-1.0, 1.0), strict=True):
-        wheel = chassis.add_body()
-        wheel.name = name
-        wheel.pos = [0, side * p.l, 0]
-        wheel.explicitinertial = True
-        wheel.mass = mp.wheel_mass
-        wheel.ipos = [0, 0, 0]
-        wheel.inertia = list(mp.wheel_inertia)
-        j = wheel.add_joint()
-        j.name = name + "_joint"
-        j.type = mujoco.mjtJoint.mjJNT_HINGE
-        j.axis = [0, 1, 0]
-        j.armature = mp.armature
-        geom = wheel.add_geom(default=spec.find_default("wheel"))
-        _wheel_geom_fill(geom, name, p, s)
-        tyre = wheel.add_geom(default=spec.find_default("visual"))
-        tyre.name = name + "_visual"
-        tyre.type = mujoco.mjtGeom.mjGEOM_CYLINDER
-        tyre.size = [p.r, s.wheel_width / 2, 0]
-        tyre.quat = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0]
-        tyre.rgba = [0.15, 0.15, 0.15, 1]
-        spoke = wheel.add_geom(default=spec.find_default("visual"))
-        spoke.name = name + "_spoke"
-        spoke.type = mujoco.mjtGeom.mjGEOM_BOX
-        spoke.size = [0.8 * p.r, s.wheel_width / 2 + 0.002, 0.006]
-        spoke.rgba = [0.9, 0.6, 0.1, 1]
-        site = wheel.add_site()
-        site.name = name + "_center"
-        site.group = 4
-        site.size = [0.005, 0, 0]
 
+def _add_wheel(spec: mujoco.MjSpec, chassis, name: str, side: float, p: Params, s: MujocoSettings,
+               mp: MassProperties) -> None:
+    """Wheel `name` at y1 = side * l on its hinge about y1 (rotor inertia as armature): the
+    collision geom, the visual tyre and spoke, the centre site."""
+    wheel = chassis.add_body()
+    wheel.name = name
+    wheel.pos = [0, side * p.l, 0]
+    wheel.explicitinertial = True
+    wheel.mass = mp.wheel_mass
+    wheel.ipos = [0, 0, 0]
+    wheel.inertia = list(mp.wheel_inertia)
+    j = wheel.add_joint()
+    j.name = name + "_joint"
+    j.type = mujoco.mjtJoint.mjJNT_HINGE
+    j.axis = [0, 1, 0]
+    j.armature = mp.armature
+    geom = wheel.add_geom(default=spec.find_default("wheel"))
+    _wheel_geom_fill(geom, name, p, s)
+    tyre = wheel.add_geom(default=spec.find_default("visual"))
+    tyre.name = name + "_visual"
+    tyre.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+    tyre.size = [p.r, s.wheel_width / 2, 0]
+    tyre.quat = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0]
+    tyre.rgba = [0.15, 0.15, 0.15, 1]
+    spoke = wheel.add_geom(default=spec.find_default("visual"))
+    spoke.name = name + "_spoke"
+    spoke.type = mujoco.mjtGeom.mjGEOM_BOX
+    spoke.size = [0.8 * p.r, s.wheel_width / 2 + 0.002, 0.006]
+    spoke.rgba = [0.9, 0.6, 0.1, 1]
+    site = wheel.add_site()
+    site.name = name + "_center"
+    site.group = 4
+    site.size = [0.005, 0, 0]
+
+
+def _add_actuators(spec: mujoco.MjSpec, p: Params, s: MujocoSettings) -> None:
+    """One DC motor per wheel (in WHEEL_NAMES order), then the rolling-resistance reaction (if any)."""
+    for name in WHEEL_NAMES:
         act = spec.add_actuator()
         act.name = name + "_motor"
         act.target = name + "_joint"
@@ -193,6 +223,11 @@ def build_spec(p: Params, path: Path | None = None, settings: MujocoSettings | N
         react.gear = [0, 0, 0, 0, 1, 0]
         react.group = 5
 
+
+def _add_sensors(spec: mujoco.MjSpec) -> None:
+    """The contact sensors of SENSOR_NAMES (floor against each wheel and the caster), then the
+    frame sensors: velocity and acceleration of C1, the wheel centres' velocity and position, the
+    wheels' angular velocity."""
     for sname, geom2 in zip(SENSOR_NAMES, [n + "_collision" for n in WHEEL_NAMES] + ["caster"], strict=True):
         sen = spec.add_sensor()
         sen.name = sname
@@ -223,7 +258,6 @@ def build_spec(p: Params, path: Path | None = None, settings: MujocoSettings | N
         sen.type = stype
         sen.objtype = otype
         sen.objname = oname
-    return spec
 
 
 def _wheel_geom_fill(g, name: str, p: Params, s: MujocoSettings) -> None:

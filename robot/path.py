@@ -330,11 +330,15 @@ class Path:
         return rows
 
 
+# The paper's initial state of A: x = 0.3 m, y = 1 m, heading psi = 0; every model's default start
+# pose (the engines' when neither a start nor a path is given) and the start of the paths below.
+PAPER_START = (0.3, 1.0, 0.0)
+
 # The default S-curve (ours; the paper gives no geometry): it starts at the paper's initial state
-# of A, x = 0.3 m, y = 1 m, heading 0, runs straight for S_LEAD, turns left and then right on two
-# arcs of radius S_RADIUS and sweep S_SWEEP, and ends on a straight past S_END_X, far enough
-# beyond the paper's stop x = 14.05 m that the sensor bar (2 m ahead of A) still sees the line.
-S_START = (0.3, 1.0, 0.0)
+# of A (PAPER_START), runs straight for S_LEAD, turns left and then right on two arcs of radius
+# S_RADIUS and sweep S_SWEEP, and ends on a straight past S_END_X, far enough beyond the paper's
+# stop x = 14.05 m that the sensor bar (2 m ahead of A) still sees the line.
+S_START = PAPER_START
 S_LEAD = 3.0  # m
 S_RADIUS = 6.0  # m
 S_SWEEP = math.radians(35.0)  # rad
