@@ -287,3 +287,34 @@ def test_line_lost_without_steering(p):
     i = int(np.searchsorted(r["t_s"], lost[0].t_s))
     assert r["line_lost"][i] == 1.0 and r["line_lost"][i - 1] == 0.0
     assert np.abs(r["Delta_m"][i:]).max() == pytest.approx(p.sensor_halfwidth)
+
+
+def _friction_rows_by_search(sim) -> tuple[float, float]:
+    """The wheels' friction-loss torques found by searching all constraint rows by type and dof."""
+    import mujoco
+
+    d, out = sim.d, [0.0, 0.0]
+    for row in range(d.nefc):
+        if d.efc_type[row] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF and d.efc_id[row] in sim._wheel_dofs:
+            out[sim._wheel_dofs.index(int(d.efc_id[row]))] = float(d.efc_force[row])
+    return out[0], out[1]
+
+
+def test_rolling_torques_read_the_wheels_friction_rows(p):
+    """`Simulation.rolling_torques` reads the wheels' friction-loss rows at fixed places (rows 0
+    and 1); the same torques come from searching the constraint rows by type and dof, with both
+    wheels carrying friction, one of them (a lifted wheel: N = 0) or none."""
+    from mujoco_model.simulation import Simulation
+    from robot.path import s_curve
+
+    sim = Simulation(p, s_curve())
+    seen = set()
+    for k in range(60):
+        sim.tick(p.U0, 0.9 * p.U0)  # friction loss delta N_k from the N_k left by the last tick
+        assert sim.rolling_torques() == _friction_rows_by_search(sim), k
+        seen.add(tuple(bool(sim.m.dof_frictionloss[j] > 0) for j in sim._wheel_dofs))
+        if 20 <= k < 40:  # wheel 1 without friction loss in the next tick, as if lifted
+            sim._last_N = (0.0, sim._last_N[1])
+        elif k >= 40:
+            sim._last_N = (0.0, 0.0)
+    assert seen == {(True, True), (False, True), (False, False)}
