@@ -1,22 +1,38 @@
-"""The report is rebuilt from a study folder alone, self-contained, with every figure and verdict."""
+"""The report is rebuilt from a study folder alone, self-contained, with every figure and verdict; its
+page lays out inside a 1400 px browser window (headless Chromium) with wide tables scrolling."""
 
+import html
 import json
+import os
 import re
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
 
 import pytest
 from rerun.chunk import RrdReader
 
 from diffdrive.cli import main
-from reports.report import README_BEGIN, README_END, build_report
+from reports.report import README_BEGIN, README_END, build_report, headline
 from robot import UserError
+
+FIGURES = {"fig3_paths", "fig4_normal_forces", "fig5_delta_sweep", "fig6_boundaries", "eq5_agreement", "step_steer"}
+
+
+def _section(page: str, sid: str) -> str:
+    return page.split(f'<section id="{sid}"', 1)[1].split("</section>", 1)[0]
 
 
 def test_report_files_and_figures(study):
     out, summary = study
     md = (out / "report.md").read_text()
-    for fig in re.findall(r"\]\((figures/[^)]+\.png)\)", md):
-        assert (out / fig).stat().st_size > 10_000
-    assert len(re.findall(r"\]\((figures/[^)]+\.png)\)", md)) == 6
+    links = re.findall(r"\]\((figures/[^)]+)\)", md)
+    assert {Path(f).stem for f in links} == FIGURES and all(f.endswith(".svg") for f in links)
+    for fig in links:
+        text = (out / fig).read_text()
+        assert text.lstrip().startswith("<?xml") and "<svg" in text and (out / fig).stat().st_size > 10_000
+    assert not list((out / "figures").glob("*.png"))
     for v in summary["verdicts"]:
         assert v["scenario"] in md
     for e in summary["errata"]:
@@ -26,15 +42,72 @@ def test_report_files_and_figures(study):
 def test_html_is_self_contained(study):
     out, _ = study
     page = (out / "report.html").read_text()
-    assert page.count("data:image/png;base64,") == 6
-    assert not re.search(r"(src|href)=['\"](?!data:)", page)
+    assert len(re.findall(r"<figure id=\"fig-[^\"]+\"><svg", page)) == len(FIGURES)  # inline vector figures
+    assert not re.search(r"(src|href)=['\"](?!data:|#)", page)
+    assert "<script" not in page
 
 
 def test_rebuild_from_folder_without_rerunning(study, tmp_path):
     out, _ = study
-    before = (out / "report.md").read_text()
+    before = (out / "report.md").read_text(), (out / "report.html").read_text()
     assert main(["report", str(out)]) == 0
-    assert (out / "report.md").read_text() == before  # deterministic, from the files only
+    assert ((out / "report.md").read_text(), (out / "report.html").read_text()) == before  # deterministic
+
+
+def test_sections_in_order(study):
+    out, _ = study
+    page = (out / "report.html").read_text()
+    ids = re.findall(r'<section id="([^"]+)"', page)
+    assert ids == ["summary", "headline", "eq3", "eq5", "eq8", "eq13", "figs35", "errata", "tolerances",
+                   "settings", "inputs", "versions"]
+    toc = page.split('<nav class="toc"', 1)[1].split("</nav>", 1)[0]
+    assert re.findall(r'href="#([^"]+)"', toc) == ids
+    settings = _section(page, "settings")
+    for heading in ("Onset definitions", "MuJoCo settings", "Drake settings"):
+        assert f"<h3>{heading}" in settings
+
+
+def test_summary_is_computed_from_the_verdicts(study):
+    out, summary = study
+    text = html.unescape(re.sub(r"<[^>]+>", "", _section((out / "report.html").read_text(), "summary")))
+    for eqn in ("turn-limit", "8", "5"):
+        for engine in ("mujoco", "drake"):
+            vs = [v for v in summary["verdicts"] if (v["equation"], v["engine"], v["metric"]) ==
+                  (eqn, engine, "onset_ratio" if eqn != "5" else "N_rms_over_Ns")]
+            assert f"{sum(v['passed'] for v in vs)}/{len(vs)}" in text
+    ratios = [v["value"] for v in summary["verdicts"] if (v["equation"], v["metric"]) == ("turn-limit", "onset_ratio")]
+    assert f"within {100 * max(abs(r - 1) for r in ratios):.1f} %" in text
+    for fixed in ("lies on top of it", "a few hundredths", "on 8-ext's curve"):
+        assert fixed not in (out / "report.md").read_text()
+
+
+def test_pass_fail_only_where_a_verdict_is(study):
+    """Only verdicts' pass/fail columns (and the headline's counts) are coloured; a False elsewhere
+    (the delta sweep's `line_lost`) reads "no"."""
+    out, _ = study
+    page = (out / "report.html").read_text()
+    for cls, text in re.findall(r'<td [^>]*class="[^"]*\b(pass|fail)\b[^"]*" >([^<]*)</td>', page):
+        assert text in ({"pass"} if cls == "pass" else {"FAIL"}) or re.fullmatch(r"\d+/\d+", text), (cls, text)
+    sweep = _section(page, "figs35").split("The δ sweep", 1)[1]
+    assert "line lost" in sweep and "FAIL" not in sweep and ">no<" in sweep
+
+
+def test_units_in_headers(study):
+    out, summary = study
+    page = (out / "report.html").read_text()
+    heads = set(re.findall(r"<th [^>]*>([^<]*)</th>", page))
+    for unit_header in ("h (m)", "R (m)", "eq. (8) slip V|Ω| (m/s²)", "sliding onset V|Ω| (m/s²)", "rms error (N)",
+                        "mean |Δ| (m)", "δ (m)", "unit"):
+        assert unit_header in heads, unit_header
+    h = headline(__import__("pandas").DataFrame(summary["verdicts"]))
+    assert list(h.columns[:3]) == ["equation", "metric", "unit"] and h["unit"].str.len().min() > 0
+
+
+def test_legends_do_not_cover_data(study):
+    out, _ = study
+    figs = build_report(out)["figures"]
+    assert set(f.name for f in figs.values()) == FIGURES
+    assert {f.name: f.overlaps for f in figs.values() if f.overlaps} == {}
 
 
 def test_readme_block_is_generated(study, tmp_path):
@@ -43,7 +116,7 @@ def test_readme_block_is_generated(study, tmp_path):
     readme.write_text(f"# x\n\n{README_BEGIN}\nold\n{README_END}\n\nrest\n")
     build_report(out, readme=readme)
     text = readme.read_text()
-    assert "old" not in text and "rest" in text and "| 5-ext |" in text
+    assert "old" not in text and "rest" in text and "| 5-ext |" in text and "| unit |" in text
     assert (tmp_path / "docs" / "figures" / "fig6_boundaries.png").exists()
 
 
@@ -67,3 +140,98 @@ def test_study_recordings_open(study):
 def test_summary_is_strict_json(study):
     out, _ = study
     json.loads((out / "summary.json").read_text(), parse_constant=lambda c: pytest.fail(f"non-JSON {c}"))
+
+
+# ---- the page in a real browser ---------------------------------------------------------------------
+CHROMIUM = Path(os.environ.get("CHROMIUM", "/usr/bin/chromium"))
+CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                  "--hide-scrollbars", "--run-all-compositor-stages-before-draw", "--virtual-time-budget=5000")
+VIEWPORT_PX = 1400
+needs_chromium = pytest.mark.skipif(not CHROMIUM.exists(), reason=f"{CHROMIUM} is not installed "
+                                    "(apt-get install -y chromium)")
+# Run in the page after layout: every element whose box reaches past the viewport's edges unless it
+# sits inside a scroll container (overflow-x auto/scroll/hidden), and every text block (a cell, a
+# paragraph, a caption) whose content spills out of its own box; the result goes into the DOM as JSON.
+LAYOUT_JS = """
+<script>
+window.addEventListener("load", () => {
+  const vw = document.documentElement.clientWidth, bad = [], TEXT = ["TD", "TH", "P", "LI", "FIGCAPTION", "H1",
+    "H2", "H3", "CAPTION"];
+  const item = (el, r, why) => ({why, tag: el.tagName.toLowerCase(), id: el.id, left: Math.round(r.left),
+    right: Math.round(r.right), text: (el.textContent || "").slice(0, 60)});
+  const clipped = el => { for (let a = el.parentElement; a && a !== document.body; a = a.parentElement) {
+    if (["auto", "scroll", "hidden"].includes(getComputedStyle(a).overflowX)) return true; } return false; };
+  for (const el of document.body.querySelectorAll("*")) {
+    const r = el.getBoundingClientRect();
+    if (r.width === 0 || el.closest("svg") && el.tagName.toLowerCase() !== "svg") continue;
+    if ((r.right > vw + 0.5 || r.left < -0.5) && !clipped(el))
+      bad.push(item(el, r, "past the window"));
+    else if (TEXT.includes(el.tagName) && el.scrollWidth > el.clientWidth + 1)
+      bad.push(item(el, r, "content wider than its box"));
+  }
+  const scrollers = [...document.querySelectorAll(".scroll")].filter(s => s.scrollWidth > s.clientWidth).length;
+  const out = document.createElement("pre");
+  out.id = "layoutcheck";
+  out.textContent = JSON.stringify({viewport: vw, page_width: document.documentElement.scrollWidth,
+    page_height: document.documentElement.scrollHeight, overflowing: bad, scrolling_tables: scrollers,
+    figures: document.querySelectorAll("figure svg").length, tables: document.querySelectorAll("table").length});
+  document.body.appendChild(out);
+});
+</script>
+"""
+
+
+def _chromium(*args, tmp: Path) -> subprocess.CompletedProcess:
+    profile = tempfile.mkdtemp(dir=tmp, prefix="chromium-profile-")  # a fresh profile for every run
+    cmd = [str(CHROMIUM), *CHROMIUM_FLAGS, f"--user-data-dir={profile}", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=True)
+
+
+def layout(page: Path, tmp: Path) -> dict:
+    """Render a copy of `page` with LAYOUT_JS at VIEWPORT_PX wide in headless Chromium; its findings."""
+    probe = tmp / f"{page.stem}.layoutcheck.html"
+    probe.write_text(page.read_text().replace("</body>", LAYOUT_JS + "</body>"))
+    dom = _chromium(f"--window-size={VIEWPORT_PX},1000", "--dump-dom", probe.as_uri(), tmp=tmp).stdout
+    found = re.search(r'<pre id="layoutcheck">(.*?)</pre>', dom, re.S)
+    assert found, "the layout probe did not run:\n" + dom[-2000:]
+    return json.loads(html.unescape(found.group(1)))
+
+
+def screenshot(page: Path, out: Path, height: int, tmp: Path) -> Path:
+    _chromium(f"--window-size={VIEWPORT_PX},{height}", f"--screenshot={out}", page.as_uri(), tmp=tmp)
+    return out
+
+
+@needs_chromium
+def test_page_fits_a_1400px_window(study, tmp_path):
+    """No element wider than the window except inside a scroll container; every figure drawn; a
+    screenshot of the whole page (kept next to the test's temporary files, and in the study folder)."""
+    out, _ = study
+    found = layout(out / "report.html", tmp_path)
+    assert found["viewport"] == VIEWPORT_PX
+    assert found["overflowing"] == [], found["overflowing"][:5]
+    assert found["page_width"] <= VIEWPORT_PX and found["figures"] == len(FIGURES) and found["tables"] > 10
+    shot = screenshot(out / "report.html", tmp_path / "report.png", min(found["page_height"], 24_000), tmp_path)
+    assert shot.stat().st_size > 100_000
+    shutil.copy(shot, out / "report_layout.png")
+
+
+@needs_chromium
+def test_layout_check_catches_a_wide_table(study, tmp_path):
+    """The check itself: a 3000 px table straight in the page is found, and so is a cell whose text
+    spills out of it; the same table in a scroll container is not."""
+    out, _ = study
+    wide = "<table><tr><td style='min-width:3000px'>too wide</td></tr></table>"
+    spill = ("<div class='scroll'><table style='table-layout:fixed;width:300px'><tr><td>" + "x" * 300
+             + "</td></tr></table></div>")
+    bad, good, spilt = (tmp_path / d / "report.html" for d in ("bad", "good", "spill"))
+    page = (out / "report.html").read_text()
+    for file, block in ((bad, wide), (good, f"<div class='scroll'>{wide}</div>"), (spilt, spill)):
+        file.parent.mkdir()
+        file.write_text(page.replace("</body>", block + "</body>"))
+    found = layout(bad, tmp_path)
+    assert any(e["tag"] == "table" and e["right"] > VIEWPORT_PX for e in found["overflowing"])
+    assert found["page_width"] > VIEWPORT_PX
+    assert layout(good, tmp_path)["overflowing"] == []
+    assert [e["why"] for e in layout(spilt, tmp_path)["overflowing"]] == ["content wider than its box"]

@@ -1,0 +1,109 @@
+"""Fig. 6: the sliding and lift-off boundaries in the (V, |Omega|) plane, one panel per friction
+coefficient, with every engine's sliding onsets (from the study's `boundaries` and
+`extended_curves` tables)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from reports.report_figures import RC, Figure, save
+
+KIND_MARKER = {"longitudinal": "s", "lateral": "o", "combined": "D", "liftoff": "^"}
+# engine -> (label, filled markers, marker size)
+ENGINE_STYLE = {"mujoco": ("MuJoCo", False, 80), "drake": ("Drake (lagged)", True, 45),
+                "drake-sap": ("Drake (sap)", True, 15)}
+H_COLOURS = ("tab:blue", "tab:green", "tab:red", "tab:brown", "tab:pink")
+
+
+def engines(b: pd.DataFrame) -> list[str]:
+    """The engines that have columns in a flat boundaries table, in ENGINE_STYLE order."""
+    return [e for e in ENGINE_STYLE if f"{e}_sliding_onset_VOmega" in b.columns]
+
+
+def _curves(ax, g, ext, f, a0, h_colors, V):
+    """The predicted boundaries of one panel: eq. (8), eq. (13), the turn limit, the saturation band."""
+    ax.plot(V, g["eq8_slip_VOmega"].iloc[0] / V, color="k", ls="--", lw=1.2, label="eq. (8) slip")
+    for h, gh in g.groupby("h_m"):
+        c = h_colors[h]
+        ax.plot(V, gh["eq13_liftoff_VOmega"].iloc[0] / V, color=c, lw=0.8, ls="-.",
+                label=f"eq. (13) lift-off, h = {h:g} m")
+        if ext.empty:
+            continue
+        e = ext[(ext["h_m"] == h) & (ext["f"] == f) & (ext["a_m"] == a0)]
+        lim = e[e["criterion"] == "limit"].sort_values("radius_m")
+        ax.plot(lim["V_m_s"], lim["Omega_rad_s"], color=c, lw=2, label=f"determinate turn limit, h = {h:g} m")
+        lo = e[e["criterion"] == "equal_split"].sort_values("radius_m")
+        hi = e[e["criterion"] == "proportional_split"].sort_values("radius_m")
+        if len(lo) and len(hi):
+            ax.fill(np.concatenate([lo["V_m_s"], hi["V_m_s"][::-1]]),
+                    np.concatenate([lo["Omega_rad_s"], hi["Omega_rad_s"][::-1]]), color=c, alpha=0.15, lw=0,
+                    label=f"first-saturation band (solver-dependent), h = {h:g} m")
+
+
+def _onsets(ax, g, h_colors):
+    """Every engine's sliding onsets on the ramps of one panel (shape: kind; filled: engine)."""
+    for engine in engines(g):
+        lab, filled, size = ENGINE_STYLE[engine]
+        for kind, marker in KIND_MARKER.items():
+            sel = g[g[f"{engine}_sliding_onset_kind"] == kind]
+            if not len(sel):
+                continue
+            R = sel[f"{engine}_sliding_onset_radius_m"].fillna(sel["radius_m"])
+            Vo = np.sqrt(sel[f"{engine}_sliding_onset_VOmega"] * R)
+            colors = [h_colors[h] for h in sel["h_m"]]
+            ax.scatter(Vo, Vo / R, marker=marker, s=size, zorder=5, linewidths=1.3,
+                       facecolor=colors if filled else "none", edgecolor=colors,
+                       label=f"{lab} sliding onset: {kind}")
+
+
+def _draw(tables):
+    """Fig. 6 as a matplotlib figure, one panel per friction coefficient of the boundary family, the
+    legend below the panels; None without boundary ramps."""
+    b = tables["boundaries"]
+    if b.empty or "family" not in b.columns or not (b["family"] == "boundary").any():
+        return None
+    fam = b[b["family"] == "boundary"]
+    fs = sorted(fam["f"].unique())
+    h_colors = dict(zip(sorted(fam["h_m"].unique()), H_COLOURS, strict=False))
+    a0 = fam["a_m"].iloc[0]
+    V = np.linspace(0.05, 4.5, 300)
+    fig, axes = plt.subplots(1, len(fs), figsize=(5 * len(fs), 4.6), squeeze=False, sharey=True,
+                             layout="constrained")
+    for ax, f in zip(axes[0], fs, strict=True):
+        g = fam[fam["f"] == f]
+        _curves(ax, g, tables["extended_curves"], f, a0, h_colors, V)
+        _onsets(ax, g, h_colors)
+        ax.set_xlim(0, 4.5)
+        ax.set_ylim(0, 6)
+        ax.set_title(f"f = {f:g}, a = {a0:g} m", fontsize=9)
+        ax.set_xlabel("V (m/s)")
+    axes[0, 0].set_ylabel("|Ω| (rad/s)")
+    seen = {}
+    for ax in axes[0]:
+        for hnd, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            seen.setdefault(lab, hnd)
+    fig.legend(list(seen.values()), list(seen), loc="outside lower center", ncol=3)
+    return fig
+
+
+def fig_boundaries(tables, out: Path) -> Figure | None:
+    """Fig. 6 as the report's SVG."""
+    with plt.rc_context(RC):
+        fig = _draw(tables)
+        return None if fig is None else save(fig, out, "fig6_boundaries")
+
+
+def readme_png(tables, target: Path) -> Path | None:
+    """Fig. 6 as a 200 dpi PNG for the README (GitHub shows the block's image from docs/figures)."""
+    with plt.rc_context(RC):
+        fig = _draw(tables)
+        if fig is None:
+            return None
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(target, dpi=200, metadata={"Software": None})
+        plt.close(fig)
+    return target

@@ -1,0 +1,117 @@
+"""The report's closing sections: the paper's errata, the measured tolerances, the settings of the
+onset detector and of each engine, the inputs (parameters with units, reference paths) and the
+versions; all read from the study's summary.json."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+
+from reports.report_fig6 import ENGINE_STYLE
+from reports.report_sections import Section
+from reports.report_tables import Table, fmt, key_values
+from robot import params as params_module
+from robot.errors import UserError
+from robot.params import Params
+
+ONSET_UNITS = {"creep_util_max": "1 (utilisation)", "creep_min_force_frac": "1 (of the wheel's load)",
+               "creep_factor": "1 (x creep)", "speed_floor_m_s": "m/s", "slide_util_min": "1 (utilisation)",
+               "release_fraction": "1", "sustain_s": "s", "saturation_util": "1 (utilisation)",
+               "saturation_sustain_s": "s", "lift_off_frac": "1 (of Ns)", "lift_on_frac": "1 (of Ns)",
+               "lift_min_s": "s"}
+ENGINE_UNITS = {"timestep": "s", "time_step": "s", "settle_s": "s", "max_speed": "rad/s", "point_stiffness": "N/m",
+                "hunt_crossley_dissipation": "s/m", "relaxation_time": "s", "stiction_tolerance": "m/s",
+                "caster_radius": "m", "wheel_width": "m", "rolling_sign_speed": "m/s", "tolerance": "1",
+                "iterations": "1", "noslip_iterations": "1", "impratio": "1", "sap_near_rigid_threshold": "1"}
+DERIVED = (("M", "kg", "m1 + 2 mk"), ("Ns", "N", "each wheel's load at rest, eq. (11)"),
+           ("J", "kg m^2", "reduced yaw inertia about A, eq. (3)"), ("k_SI", "V/m", "gain per metre of Delta"))
+
+
+def _param_units() -> dict:
+    """Each parameter's (unit, meaning), from robot.params (its table of units)."""
+    return dict(getattr(params_module, "_SPEC", {}))
+
+
+def sec_errata(ctx) -> Section:
+    s = Section("errata", "Errata and ambiguities of the paper")
+    errata = pd.DataFrame(ctx.summary.get("errata", []))
+    if errata.empty:
+        s.p("The study recorded none.")
+    else:
+        s.add(Table(errata, headers={"where": "where", "what": "what", "evidence": "evidence"}))
+    return s
+
+
+def sec_tolerances(ctx) -> Section:
+    s = Section("tolerances", "Measured tolerances")
+    tol = ctx.summary.get("tolerances") or {}
+    if not tol:
+        s.p("The study recorded no measured tolerances.")
+    for name, t in tol.items():
+        s.h3(f"{name.replace('_', '-')} tolerance: {t.get('value', math.nan):.3g} ({t.get('unit', '1')})")
+        s.p(f"Rule: {t.get('rule', '-')}.")
+        rows = pd.DataFrame(t.get("components", []))
+        if not rows.empty:
+            s.add(Table(rows, headers={"name": "component", "value": "value", "unit": "unit", "source": "source"}))
+    return s
+
+
+def sec_settings(ctx) -> Section:
+    s = Section("settings", "Settings")
+    if ctx.summary.get("onset_settings"):
+        s.h3("Onset definitions (robot/onsets.py)")
+        s.add(key_values(ctx.summary["onset_settings"], units=ONSET_UNITS))
+    if ctx.summary.get("mujoco_settings"):
+        s.h3("MuJoCo settings")
+        s.add(key_values(ctx.summary["mujoco_settings"], units=ENGINE_UNITS))
+    drake = {e: d for e, d in (ctx.summary.get("drake_settings") or {}).items() if d}
+    if drake:
+        s.h3("Drake settings")
+        keys = list(dict.fromkeys(k for d in drake.values() for k in d))
+        df = pd.DataFrame({"setting": keys, "unit": [ENGINE_UNITS.get(k, "–") for k in keys]}
+                          | {e: [fmt(d.get(k)) for k in keys] for e, d in drake.items()})
+        s.add(Table(df, caption="One column per contact approximation the study ran.",
+                    headers={"setting": "setting", "unit": "unit"} | {e: ENGINE_STYLE.get(e, (e,))[0] for e in drake}))
+    return s
+
+
+def _params_table(p: dict) -> Table:
+    units = _param_units()
+    rows = [{"parameter": k, "value": v, "unit": units.get(k, ("–",))[0], "meaning": units.get(k, ("", "", ""))[2]}
+            for k, v in p.items()]
+    try:
+        params = Params.from_dict({k: (math.inf if v == "inf" else v) for k, v in p.items()})
+        rows += [{"parameter": f"{n} (derived)", "value": getattr(params, n), "unit": u, "meaning": m}
+                 for n, u, m in DERIVED]
+    except (UserError, TypeError):
+        pass
+    df = pd.DataFrame(rows)
+    df["value"] = [f"{v:.6g}" if isinstance(v, float) else str(v) for v in df["value"]]
+    return Table(df, headers={c: c for c in df.columns})
+
+
+def sec_inputs(ctx) -> Section:
+    s = Section("inputs", "Inputs")
+    s.h3("Parameters")
+    s.add(_params_table(ctx.summary.get("params", {})))
+    paths = ctx.summary.get("paths") or {}
+    if paths:
+        s.h3("Reference paths")
+        rows = [{"scenario": sc, "piece": i + 1, **piece} for sc, pieces in paths.items()
+                for i, piece in enumerate(pieces)]
+        s.add(Table(pd.DataFrame(rows), caption="Each scenario's reference line, piece by piece.",
+                    headers={"kind": "kind", "scenario": "scenario", "piece": "piece"}))
+    return s
+
+
+def sec_versions(ctx) -> Section:
+    s = Section("versions", "Versions and provenance")
+    s.p(f"Study mode **{ctx.summary.get('mode')}**, made with `{ctx.summary.get('command')}` in "
+        f"{ctx.summary.get('wall_s', math.nan):.0f} s wall time; this report was rebuilt from the study folder "
+        f"with `diffdrive report {ctx.study}`.")
+    s.add(key_values(ctx.summary.get("versions", {}), key="package"))
+    if ctx.summary.get("failures"):
+        s.h3("Failed points")
+        s.add(Table(pd.DataFrame(ctx.summary["failures"]), headers={"point": "point", "error": "error"}))
+    return s
