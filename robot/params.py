@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -49,8 +50,7 @@ from robot.errors import UserError
 
 GYROSCOPIC_OPTIONS = ("as_printed", "consistent")
 
-# unit and allowed range of each numeric field: (unit, kind) with kind in
-# "pos" (> 0), "nonneg" (>= 0), "any" (finite)
+# unit, sign rule and meaning of each numeric field: kind "pos" (> 0), "nonneg" (>= 0), "any"
 _SPEC: dict[str, tuple[str, str, str]] = {
     "m1": ("kg", "pos", "platform + motor stators"),
     "mk": ("kg", "pos", "one wheel + its rotor"),
@@ -77,6 +77,41 @@ _SPEC: dict[str, tuple[str, str, str]] = {
     "U_max": ("V", "pos", "driver voltage limit (inf: none)"),
     "control_rate": ("Hz", "pos", "controller sampling rate of discrete-time runs"),
 }
+
+# where the models make sense (inclusive): a table-top robot, from toy to cart size. Outside these
+# the solvers meet numbers they were never meant for (e.g. m1 = 1e-300 kg overflows MuJoCo's mass
+# matrix) long before any physics question is asked. Every value of the paper, of the study's
+# variants (h up to 0.5 m, a 0 to 0.2 m, f 0.3 to 2, delta up to 10x the paper's) and of the tests
+# lies well inside.
+LIMITS: dict[str, tuple[float, float]] = {
+    "m1": (0.01, 1000.0), "mk": (0.001, 100.0),
+    "J1": (1e-6, 1000.0), "Jky": (1e-9, 10.0), "Jry": (1e-10, 1.0), "n": (0.01, 1000.0),
+    "a": (0.0, 2.0), "a1": (0.001, 2.0), "l": (0.005, 5.0), "r": (0.001, 2.0), "h": (0.001, 5.0),
+    "c": (1e-5, 10.0), "L": (1e-9, 1.0), "R": (1e-4, 1e7),
+    "f": (0.0, 5.0), "delta": (0.0, 1.0),
+    "k": (-1e4, 1e4), "U0": (-1000.0, 1000.0), "g": (0.01, 100.0),
+    "sensor_distance": (0.001, 100.0), "sensor_halfwidth": (1e-4, 10.0), "delta_unit": (1e-6, 10.0),
+    "U_max": (1e-3, math.inf), "control_rate": (1.0, 1e6),
+}
+
+
+def _check_field(name: str, value) -> float:
+    """`value` as a float, or a UserError naming the parameter and the rule it breaks."""
+    unit, kind, text = _SPEC[name]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise UserError(f"parameter {name}: expected a number in {unit}, got {value!r}")
+    value = float(value)
+    if math.isnan(value) or (math.isinf(value) and name != "U_max"):
+        raise UserError(f"parameter {name} = {value} {unit}: must be finite")
+    if kind == "pos" and not value > 0:
+        raise UserError(f"parameter {name} = {value} {unit}: must be > 0")
+    if kind == "nonneg" and not value >= 0:
+        raise UserError(f"parameter {name} = {value} {unit}: must be >= 0")
+    lo, hi = LIMITS[name]
+    if not lo <= value <= hi:
+        raise UserError(f"parameter {name} = {value:g} {unit}: outside {lo:g} to {hi:g} {unit}, the range where "
+                        f"the models make sense ({text})")
+    return value
 
 
 @dataclass(frozen=True)
@@ -110,18 +145,11 @@ class Params:
     gyroscopic: str = "as_printed"
 
     def __post_init__(self) -> None:
-        for name, (unit, kind, _) in _SPEC.items():
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise UserError(f"parameter {name}: expected a number in {unit}, got {value!r}")
-            object.__setattr__(self, name, float(value))
-            value = float(value)
-            if math.isnan(value) or (math.isinf(value) and name != "U_max"):
-                raise UserError(f"parameter {name} = {value} {unit}: must be finite")
-            if kind == "pos" and not value > 0:
-                raise UserError(f"parameter {name} = {value} {unit}: must be > 0")
-            if kind == "nonneg" and not value >= 0:
-                raise UserError(f"parameter {name} = {value} {unit}: must be >= 0")
+        for name in _SPEC:
+            object.__setattr__(self, name, _check_field(name, getattr(self, name)))
+        if not self.delta < self.r:
+            raise UserError(f"parameter delta = {self.delta:g} m: must be below the wheel radius r = {self.r:g} m "
+                            "(the normal force's lever arm lies inside the wheel)")
         if self.gyroscopic not in GYROSCOPIC_OPTIONS:
             raise UserError(
                 f"parameter gyroscopic = {self.gyroscopic!r}: must be one of {', '.join(GYROSCOPIC_OPTIONS)}"
@@ -191,7 +219,14 @@ class Params:
                 lines.append(f"{name} = inf")
             else:
                 lines.append(f"{name} = {value!r}")
-        Path(path).write_text("\n".join(lines) + "\n")
+        path = Path(path)
+        tmp = path.with_name(f".{path.name}.partial-{os.getpid()}")
+        try:  # all or nothing: a reader never sees half a file
+            tmp.write_text("\n".join(lines) + "\n")
+            os.replace(tmp, path)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise UserError(f"cannot write parameter file {path}: {exc.strerror}") from None
 
     @classmethod
     def load_toml(cls, path: str | Path, base: Params | None = None) -> Params:
@@ -201,6 +236,12 @@ class Params:
             values = tomllib.loads(path.read_text())
         except FileNotFoundError:
             raise UserError(f"parameter file {path}: not found") from None
+        except IsADirectoryError:
+            raise UserError(f"parameter file {path}: is a folder, expected a .toml file") from None
+        except UnicodeDecodeError:
+            raise UserError(f"parameter file {path}: not a text file") from None
+        except OSError as exc:
+            raise UserError(f"parameter file {path}: cannot read it ({exc.strerror})") from None
         except tomllib.TOMLDecodeError as exc:
             raise UserError(f"parameter file {path} does not parse as TOML: {exc}") from None
         return (base or cls()).replace(**values)

@@ -8,7 +8,8 @@ import pytest
 
 from analytic import dynamics
 from analytic.batched import ParamBatch
-from diffdrive import bench
+from diffdrive import bench, bench_models
+from diffdrive.bench_common import entry
 from robot import controller, sensor
 from robot.params import Params
 from robot.path import Path, s_curve
@@ -76,15 +77,15 @@ def test_scalar_controller_equals_shared(paper, U_max):
 
 
 def test_table_lists_every_entry():
-    entries = [bench._entry("mujoco_runner_vs_bare", 0.7, "ratio of steps/s", 0.6, "higher",
-                            {"runner_steps_per_s": 30000.0, "bare_steps_per_s": 43000.0}, "m"),
-               bench._entry("study_jobs2_vs_jobs1", 1.5, "speed-up", 1.7, "higher",
-                            {"points": 15, "jobs1_wall_s": 90.0, "jobs2_wall_s": 60.0,
-                             "machine_parallel_ceiling": {"ceiling_speedup": 1.9}}, "m")]
+    entries = [entry("mujoco_runner_vs_bare", 0.7, "ratio of steps/s", 0.6, "higher",
+                     {"runner_steps_per_s": 30000.0, "bare_steps_per_s": 43000.0}, "m"),
+               entry("study_jobs2_vs_jobs1", 1.5, "speed-up", 1.7, "higher",
+                     {"points": 15, "jobs1_wall_s": 90.0, "jobs2_wall_s": 60.0,
+                      "machine_parallel_ceiling": {"ceiling_speedup": 1.9}}, "m")]
     table = bench.format_table(entries)
     assert "mujoco_runner_vs_bare" in table and "yes" in table and "NO" in table
     assert [e["met"] for e in entries] == [True, False]
-    assert len(bench.batch_params(8)) == 8 and bench.batch_params(8)[0] == Params()
+    assert len(bench_models.batch_params(8)) == 8 and bench_models.batch_params(8)[0] == Params()
 
 
 def test_param_batch_keeps_shared_fields_scalar(paper):
@@ -135,3 +136,21 @@ def test_equally_near_crossings_on_both_sides_take_the_first_piece():
         assert path.bar_offset_scalar(2.0, 1.0, 0.0, d) == pytest.approx(first, abs=1e-12)
         vec = path.bar_offsets(np.array([[2.0, 1.0], [2.0, 0.5], [2.0, 1.0]]), np.array([[0.0, d]] * 3))
         np.testing.assert_allclose(vec, [first, -0.5 * d, first], atol=1e-12)
+
+
+def test_stages_report_progress(monkeypatch, capsys):
+    """`run_bench`'s stages say what runs and when each is done (on any stream), and hand their
+    repeat counts to a progress line (shown on a terminal only)."""
+    seen = []
+
+    def fake(progress):
+        progress(1, 2)
+        progress(2, 2)
+        seen.append((progress.done, progress.total))
+        return entry("mujoco_runner_vs_bare", 0.7, "ratio of steps/s", 0.6, "higher",
+                     {"runner_steps_per_s": 1.0, "bare_steps_per_s": 1.0}, "m")
+
+    out = bench._stage(1, 3, "fake stage", fake)
+    err = capsys.readouterr().err
+    assert out["met"] and seen == [(2, 2)]
+    assert "bench [1/3] fake stage ..." in err and "bench [1/3] fake stage: done in" in err

@@ -1,6 +1,7 @@
 """The parameter object: defaults, derived quantities, validation, TOML."""
 
 import math
+import re
 
 import pytest
 
@@ -66,3 +67,21 @@ def test_toml_errors(tmp_path):
     (tmp_path / "unknown.toml").write_text("mass = 3\n")
     with pytest.raises(UserError, match="unknown parameter"):
         Params.load_toml(tmp_path / "unknown.toml")
+
+
+@pytest.mark.parametrize("name, value, limit", [("m1", 1e-300, "0.01 to 1000 kg"), ("h", 50.0, "0.001 to 5 m"),
+                                                ("f", 9.0, "0 to 5 1"), ("R", 1e9, "0.0001 to 1e+07 Ohm")])
+def test_values_outside_the_models_range_name_parameter_and_limit(paper, name, value, limit):
+    pattern = rf"parameter {name} = {re.escape(f'{value:g}')} .*outside {re.escape(limit)}, the range where"
+    with pytest.raises(UserError, match=pattern):
+        paper.replace(**{name: value})
+
+
+def test_rolling_lever_inside_the_wheel(paper):
+    with pytest.raises(UserError, match="delta = 0.08 m: must be below the wheel radius r = 0.075 m"):
+        paper.replace(delta=0.08)
+
+
+def test_params_path_that_is_a_folder(tmp_path):
+    with pytest.raises(UserError, match="is a folder"):
+        Params.load_toml(tmp_path)

@@ -1,0 +1,190 @@
+"""What each `diffdrive` subcommand does (the parser is `diffdrive.cli`).
+
+Each command checks its inputs and every output path first (`diffdrive.checks`), then works, then
+commits all of its outputs together (`robot.results.staged`). The models, the study and the reports
+are imported inside the commands that use them: `diffdrive --help` and `diffdrive params` load none
+of them.
+"""
+
+from __future__ import annotations
+
+import inspect
+import os
+import sys
+import time
+from pathlib import Path
+
+from diffdrive import checks
+from diffdrive.progress import Progress
+from robot.errors import UserError
+from robot.params import Params, parse_assignment
+
+MODELS = ("analytic", "mujoco", "drake")
+SWEEP_ONLY = ("--quick", "--jobs")  # `run` options that apply to the sweep scenarios only
+
+
+def note(lines: list[str]) -> None:
+    for line in lines:
+        print(f"diffdrive: note: {line}", file=sys.stderr)
+
+
+def load_params(args) -> Params:
+    """Paper defaults, then --params FILE, then each --param NAME=VALUE in order."""
+    p = Params.load_toml(args.params) if getattr(args, "params", None) else Params()
+    changes = dict(parse_assignment(a) for a in (getattr(args, "param", None) or []))
+    return p.replace(**changes) if changes else p
+
+
+def _with_progress(fn, *args, progress=None):
+    """`fn(*args)`, handing it the progress callback if it takes one (`diffdrive.progress`)."""
+    if progress is not None and "progress" in inspect.signature(fn).parameters:
+        return fn(*args, progress=progress)
+    return fn(*args)
+
+
+def run_model(p: Params, scenario_name: str, model: str, duration_s: float | None = None, progress=None):
+    """Run one scenario with one model; returns a `robot.results.RunResult`."""
+    from robot import scenarios
+
+    scenario = scenarios.get(scenario_name)
+    if model == "analytic":
+        from analytic.reference import simulate
+
+        return _with_progress(simulate, p, scenario, duration_s, progress=progress)
+    if model not in MODELS:
+        raise UserError(f"unknown model {model!r}; known: {', '.join(MODELS)}")
+    try:
+        if model == "mujoco":
+            from mujoco_model.run import run_scenario
+        else:
+            from drake_model.run import run_scenario
+    except ImportError as exc:
+        raise UserError(f"the {'MuJoCo' if model == 'mujoco' else 'Drake'} model is not available: {exc}") from None
+    return _with_progress(run_scenario, p, scenario, duration_s, progress=progress)
+
+
+def cmd_params(args) -> None:
+    save = checks.check_output_file(args.save, "params", "--save") if args.save is not None else None
+    p = load_params(args)
+    print(p.describe())
+    if save is not None:
+        p.save_toml(save)
+        print(f"saved to {save}")
+
+
+def cmd_run(args) -> None:
+    if not args.out.strip():
+        raise UserError("--out: empty path")
+    if checks.is_sweep(args.scenario):
+        return _run_sweep(args)
+    given = [opt for opt, value in zip(SWEEP_ONLY, (args.quick, args.jobs), strict=True) if value not in (None, False)]
+    if given:
+        raise UserError(f"{' and '.join(given)} appl{'y' if len(given) > 1 else 'ies'} only to the sweep scenarios "
+                        f"(delta-sweep, boundary-map, liftoff); {args.scenario} is a single run")
+    p = load_params(args)
+    checks.check_duration(args.duration)
+    rrd = checks.check_output_file(args.rrd, "rrd", "--rrd") if args.rrd is not None else None
+    if rrd is not None and rrd.absolute() == Path(args.out).absolute():
+        raise UserError(f"--rrd {rrd}: the same path as --out")
+    from robot.results import staged
+
+    t0 = time.perf_counter()
+    with staged() as outputs:
+        run_dir = outputs.folder(args.out, "run")
+        rrd_file = outputs.file(rrd) if rrd is not None else None
+        note(outputs.notes)
+        with Progress(f"{args.scenario} / {args.model}") as progress:
+            result = run_model(p, args.scenario, args.model, args.duration, progress)
+        result.write_into(run_dir)
+        if rrd_file is not None:
+            from reports.recording import record_runs
+            from robot import scenarios
+
+            record_runs({result.model: result}, rrd_file, path=scenarios.get(args.scenario).path,
+                        title=f"{args.scenario} / {args.model}")
+    final = result.final()
+    print(f"{args.scenario} / {args.model}: {len(result.t)} rows, t = {final['t_s']:.3f} s, "
+          f"x = {final['x_m']:.3f} m, V = {final['V_m_s']:.3f} m/s ({time.perf_counter() - t0:.1f} s wall) "
+          f"-> {args.out}/timeseries.parquet, summary.json" + (f", {rrd}" if rrd is not None else ""))
+
+
+def _run_sweep(args) -> None:
+    if args.param or args.params or args.duration is not None or args.rrd:
+        raise UserError(f"{args.scenario} runs on the paper's parameters: --param, --params, --duration "
+                        "and --rrd do not apply (use the study's tables or its recordings)")
+    from robot.results import check_output_dir
+
+    note(check_output_dir(args.out, "sweep"))
+    from compare.sweeps import run_sweep
+
+    t0 = time.perf_counter()
+    jobs = args.jobs if args.jobs is not None else default_jobs()
+    table = run_sweep(args.scenario, args.model, args.out, quick=args.quick, jobs=jobs)
+    print(f"{args.scenario} / {args.model}: {len(table)} points ({time.perf_counter() - t0:.1f} s wall) "
+          f"-> {args.out}/sweep.parquet, summary.json")
+
+
+def default_jobs() -> int:
+    return os.cpu_count() or 1
+
+
+def cmd_study(args) -> None:
+    if args.executor == "dask" and not args.scheduler:
+        raise UserError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
+    if args.scheduler and args.executor != "dask":
+        raise UserError("--scheduler applies only with --executor dask")
+    from robot.results import check_output_dir
+
+    note(check_output_dir(args.out, "study"))
+    from compare.study import run_study
+
+    out = Path(args.out)
+    jobs = args.jobs if args.jobs is not None else default_jobs()
+    run_study(out_dir=out, quick=args.quick, jobs=jobs, command=" ".join(["diffdrive"] + sys.argv[1:]),
+              executor=args.executor, scheduler=args.scheduler)
+    publish(out)
+
+
+def publish(study_dir: Path) -> None:
+    """The recordings and the report of a finished study folder (its data are already safe on disk)."""
+    from reports.recording import record_study
+    from reports.report import build_report
+
+    record_study(study_dir)
+    out = build_report(study_dir)
+    print(f"report: {out['html']}, recordings: {study_dir / 'recordings'}", file=sys.stderr)
+
+
+STUDY_INPUTS = ("summary.json", "tables", "runs", "ramps", "recordings")  # what `report` reads, never writes
+
+
+def cmd_report(args) -> None:
+    from reports.report import README_BEGIN, README_END, build_report
+
+    study = checks.check_study_folder(args.dir)
+    readme = checks.check_readme(args.readme, README_BEGIN, README_END) if args.readme is not None else None
+    files = [readme, readme.parent / "docs" / "figures" / "fig6_boundaries.png"] if readme is not None else []
+    with checks.preserved(study, files, STUDY_INPUTS):  # the report and the README block, or neither
+        out = build_report(study, readme=readme)
+    print(f"wrote {out['md']} and {out['html']}" + (f", {readme}" if readme is not None else ""))
+
+
+def cmd_bench(args) -> None:
+    from diffdrive.bench import run_bench
+
+    json_file = checks.check_output_file(args.json, "bench", "--json") if args.json is not None else None
+    run_bench(json_file, quick=args.quick)
+
+
+def cmd_mjcf(args) -> None:
+    out = checks.check_output_file(args.out, "mjcf", "--out")
+    p = load_params(args)
+    try:
+        from mujoco_model.build import export_xml
+    except ImportError as exc:
+        raise UserError(f"the MuJoCo model is not available: {exc}") from None
+    from robot.results import staged
+
+    with staged() as outputs:
+        export_xml(p, outputs.file(out))
+    print(f"wrote {out}")
