@@ -101,20 +101,27 @@ def onset_resolution(p, rp, q_limit: float) -> float:
     return (timing + loads) / q_limit
 
 
-def evaluate(point: dict) -> dict:
-    """Run one ramp in one engine (in a worker): the ramp's predictions, the engine's entry, its
-    onset rows and a 50 Hz time series, both ending `observed.POST_ONSET_S` after the onset."""
+def observe_ramp(point: dict):
+    """Run one ramp in one engine: (the engine's run, the ramp, the predictions' row, the engine's
+    entry with the inner wheel's loads and the lift-off tolerances' own components)."""
     out = runners.ramp(point)
     res, rp = out["result"], out["ramp"]
     entry = observed.observe(res, rp.radius)
     entry.update(_inner_wheel(res.params, res, entry))
     entry.update(_liftoff_tolerances(res.params, entry))
+    return res, rp, {"family": point["family"], **predictions(res.params, rp.radius)}, entry
+
+
+def evaluate(point: dict) -> dict:
+    """Run one ramp in one engine (in a worker): the ramp's predictions, the engine's entry, its
+    onset rows and a 50 Hz time series, both ending `observed.POST_ONSET_S` after the onset."""
+    res, rp, row, entry = observe_ramp(point)
     t_end = entry["series_end_s"]
     step = max(1, int(round(len(res.t) / max(res.t[-1], 1e-9) / 50.0)))
     series = res.to_pandas()
     series = series[series["t_s"] <= t_end + 1e-12].iloc[::step].reset_index(drop=True)
-    return {"row": {"family": point["family"], **predictions(res.params, rp.radius)}, "engine": res.model,
-            "entry": entry, "onsets": observed.onset_rows(res, t_end), "series": series}
+    return {"row": row, "engine": res.model, "entry": entry, "onsets": observed.onset_rows(res, t_end),
+            "series": series}
 
 
 def merge(results: list[tuple[dict, dict]]) -> list[dict]:

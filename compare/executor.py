@@ -62,8 +62,11 @@ def _default_describe(pt: dict) -> str:
 
 def run_points(fn: Callable[[dict], Any], points: list[dict], jobs: int = 1, label: str = "sweep",
                describe: Callable[[dict], str] = _default_describe, executor: str = "local",
-               scheduler: str | None = None, cost: Callable[[dict], float] | None = None) -> list[Outcome]:
-    """Run `fn` on every point; one `Outcome` per point, in input order (see the module doc)."""
+               scheduler: str | None = None, cost: Callable[[dict], float] | None = None,
+               on_done: Callable[[Outcome], None] | None = None) -> list[Outcome]:
+    """Run `fn` on every point; one `Outcome` per point, in input order (see the module doc).
+    `on_done(outcome)` is called in this process the moment each point's outcome arrives (to store
+    it: nothing finished is lost if the run is killed later)."""
     if executor not in EXECUTORS:
         raise UserError(f"--executor {executor}: must be one of {', '.join(EXECUTORS)}")
     if jobs < 1:
@@ -75,6 +78,8 @@ def run_points(fn: Callable[[dict], Any], points: list[dict], jobs: int = 1, lab
 
     def report(i, k):
         o = outcomes[i]
+        if on_done is not None:
+            on_done(o)
         state = "ok" if o.ok else f"FAILED: {o.error}"
         print(f"  [{label} {k}/{n}] {describe(o.point)}: {state} ({o.wall_s:.1f} s)", file=sys.stderr, flush=True)
 

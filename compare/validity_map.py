@@ -1,0 +1,132 @@
+"""`diffdrive map`: where can the paper's formulas be trusted? A quasi-static turning ramp at every
+node of a grid over the robot's parameters and the turn radius (`compare.map_grid`), each judged
+as the study judges its ramps, into one table.
+
+Each point (a row of ``map.parquet``, SI units in the names; docs/map.md):
+
+* the robot and the turn: every grid axis (``h_m``, ``a_m``, ``f``, ``radius_m``, ...), ``engine``;
+* predictions: ``limit_VOmega_m_s2`` and ``limit_binding`` (the determinate turn limit),
+  ``eq8_VOmega_m_s2``, ``eq13_VOmega_m_s2``, ``ext13_VOmega_m_s2``;
+* the engine's observation: ``sliding_onset_VOmega_m_s2``, ``sliding_onset_kind``,
+  ``sliding_onset_wheel``, ``sliding_mode``; ``eq8_onset_ratio``, ``limit_onset_ratio`` and their
+  ``onset_tolerance`` (the ramp's own measured resolution: the detector's timing on it, the
+  quasi-static load bound, the detector's threshold halved/doubled and the log rate halved);
+  ``binding_matches``;
+* eq. (5) on the ramp: ``eq5_inner_err_over_Ns`` and ``ext5_inner_err_over_Ns`` (the inner wheel's
+  load over the trusted part, `compare.boundaries`), with ``eq5_tolerance_over_Ns`` (the
+  prediction's move when the derivative window is halved/doubled and the log rate halved, on this
+  run: `compare.resolution`);
+* ``key``, ``code_version``, ``error`` (a failed point keeps its error; the others finish),
+  ``wall_s``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from compare import boundaries, map_grid, resolution
+from compare.costs import point_cost
+from compare.executor import run_points
+from robot.errors import UserError
+from robot.params import _SPEC as PARAM_UNITS  # field -> (unit, kind, meaning)
+from robot.results import atomic_dir, json_ready, versions
+
+TABLE = "map.parquet"
+
+
+def evaluate(point: dict) -> dict:
+    """One map point (in a worker): the flat row of the module docstring, without key and timing."""
+    res, rp, row, e = boundaries.observe_ramp(point)
+    p = res.params
+    q = e["sliding_onset_VOmega"] if e["sliding_onset_kind"] != "liftoff" else None
+    own = [row["onset_resolution"], e["sliding_onset_threshold_spread"] or 0.0, e["sliding_onset_log_rate_move"] or 0.0]
+    _, mx = resolution.eq5_components(p, res, {})
+    out = {**_named(point["params"]), "radius_m": rp.radius, "engine": res.model,
+           "limit_VOmega_m_s2": row["limit_VOmega"], "limit_binding": row["limit_binding"],
+           "eq8_VOmega_m_s2": row["eq8_slip_VOmega"], "eq13_VOmega_m_s2": row["eq13_liftoff_VOmega"],
+           "ext13_VOmega_m_s2": row["ext_liftoff_VOmega"],
+           "sliding_onset_VOmega_m_s2": e["sliding_onset_VOmega"], "sliding_onset_kind": e["sliding_onset_kind"],
+           "sliding_onset_wheel": e["sliding_onset_wheel"], "sliding_mode": e["sliding_mode"],
+           "eq8_onset_ratio": boundaries.ratio(row["eq8_slip_VOmega"], q),
+           "limit_onset_ratio": boundaries.ratio(row["limit_VOmega"], q),
+           "onset_tolerance": resolution.combine([{"name": "", "value": v, "unit": "1", "source": ""}
+                                                  for v in own])["value"],
+           "binding_matches": boundaries.binding_matches(row, e),
+           "eq5_inner_err_over_Ns": e["inner_N_err_eq5_over_Ns"],
+           "ext5_inner_err_over_Ns": e["inner_N_err_ext_over_Ns"],
+           "eq5_tolerance_over_Ns": resolution.combine(mx)["value"]}
+    return out
+
+
+# SI unit suffixes of the Params fields' units (robot.params), for the table's column names
+_SUFFIX = {"kg": "_kg", "kg m^2": "_kg_m2", "m": "_m", "V s": "_V_s", "H": "_H", "Ohm": "_Ohm", "1": "",
+           "m/s^2": "_m_s2", "V": "_V", "Hz": "_Hz", "V per delta_unit": "_V"}
+
+
+def _named(params: dict) -> dict:
+    """A point's parameters under column names with their SI unit (``h_m``, ``m1_kg``, ``f``)."""
+    return {f"{k}{_SUFFIX.get(PARAM_UNITS.get(k, ('1',))[0], '')}": v for k, v in params.items()}
+
+
+def _describe(pt: dict) -> str:
+    return (f"map ({pt['engine']}) " + ", ".join(f"{k} = {v:g}" for k, v in pt["params"].items())
+            + f", R = {pt['radius']:g} m")
+
+
+def run_map(out_dir: Path, grid_file: Path | None = None, jobs: int = 1, executor: str = "local",
+            scheduler: str | None = None) -> pd.DataFrame:
+    """Run (or resume) the map into `out_dir`: every point not yet in its store, each stored the
+    moment it finishes; then ``map.parquet`` and ``map_summary.json`` of every point of the grid."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UserError(f"--out {out_dir}: exists and is not a folder")
+    grid = map_grid.load_grid(grid_file)  # every input error before any run
+    version = map_grid.code_version()
+    todo_all = map_grid.points(grid)
+    keys = [map_grid.point_key(pt, version) for pt in todo_all]
+    store = map_grid.Store(out_dir)
+    done = store.done()
+    todo = [(pt, k) for pt, k in zip(todo_all, keys, strict=True) if k not in done]
+    print(f"diffdrive map: {len(todo_all)} point(s), {len(todo_all) - len(todo)} already done, {len(todo)} to run "
+          f"-> {out_dir}", file=sys.stderr, flush=True)
+    by_point = {id(pt): k for pt, k in todo}
+    t0 = time.perf_counter()
+
+    def on_done(outcome) -> None:
+        key = by_point[id(outcome.point)]
+        record = {"key": key, "code_version": version, "point": outcome.point, "wall_s": outcome.wall_s,
+                  "row": outcome.value, "error": outcome.error}
+        store.put(key, record)
+        done[key] = record
+
+    run_points(evaluate, [pt for pt, _ in todo], jobs, "map", _describe, executor=executor, scheduler=scheduler,
+               cost=point_cost, on_done=on_done)
+    table = _table([done[k] for k in keys])
+    failed = int(table["error"].notna().sum())
+    with atomic_dir(out_dir / "table") as tmp:
+        table.to_parquet(tmp / TABLE, index=False)
+        table.to_csv(tmp / "map.csv", index=False)
+        (tmp / "map_summary.json").write_text(json.dumps(json_ready(
+            {"folder_kind": "map", "grid": grid, "points": len(table), "failed": failed, "code_version": version,
+             "versions": versions(), "wall_s": time.perf_counter() - t0}), indent=2, allow_nan=False))
+    print(f"map written to {out_dir / 'table' / TABLE}: {len(table)} point(s), {failed} failed, "
+          f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    return table
+
+
+def _table(records: list[dict]) -> pd.DataFrame:
+    rows = []
+    for r in records:
+        base = {"key": r["key"], "code_version": r["code_version"], "error": r["error"], "wall_s": r["wall_s"]}
+        if r["row"] is None:  # a failed point: its parameters from the point itself
+            pt = r["point"]
+            row = {**_named(pt["params"]), "radius_m": pt["radius"], "engine": pt["engine"]}
+        else:
+            row = r["row"]
+        rows.append({**row, **base})
+    return pd.DataFrame(rows)

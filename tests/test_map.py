@@ -1,0 +1,138 @@
+"""The validity map (compare.validity_map): grid errors before any run, one stored point per node,
+resuming after a kill without losing or rerunning a point, and the same table through Dask."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from compare import map_grid
+from compare.validity_map import TABLE, run_map
+from robot.errors import UserError
+
+TINY = """
+[grid]
+h = [0.075]
+a = [0.05, 0.15]
+f = [0.7]
+radius = [1.0, 2.0]
+[drake]
+subset = "none"
+"""
+TIMING = ["wall_s"]  # the only columns allowed to differ between two runs of the same points
+
+
+def _grid(tmp_path: Path, text: str = TINY) -> Path:
+    f = tmp_path / "grid.toml"
+    f.write_text(text)
+    return f
+
+
+@pytest.mark.parametrize(("text", "match"), [
+    ("[grid]\nhh = [0.1]\nradius = [1.0]\n", "unknown parameter 'hh'"),
+    ("[grid]\nh = []\nradius = [1.0]\n", "non-empty list"),
+    ("[grid]\nh = {start = 0.1, stop = 0.5, num = 100000}\nradius = [1.0]\n", "num"),
+    ("[grid]\nh = [0.1]\n", "needs a radius axis"),
+    ("[grid]\nh = [0.1]\nradius = [0.1]\n", "must exceed l"),
+    ("[grid]\nh = [-0.1]\nradius = [1.0]\n", "parameter h"),
+    ("[grid]\nradius = [1.0]\n[drake]\nsubset = 'some'\n", "subset"),
+    ("[grdi]\n", "unknown table"),
+])
+def test_bad_grids_are_refused_before_any_run(tmp_path, text, match):
+    with pytest.raises(UserError, match=match):
+        map_grid.load_grid(_grid(tmp_path, text))
+    assert not (tmp_path / "out").exists()
+
+
+def test_keys_follow_what_decides_a_point():
+    v = map_grid.code_version()
+    pt = {"kind": "ramp", "family": "map", "params": {"h": 0.2}, "radius": 1.0, "engine": "mujoco"}
+    assert map_grid.point_key(pt, v) == map_grid.point_key(dict(pt), v)
+    assert map_grid.point_key({**pt, "radius": 2.0}, v) != map_grid.point_key(pt, v)
+    assert map_grid.point_key({**pt, "engine": "drake"}, v) != map_grid.point_key(pt, v)
+    assert map_grid.point_key(pt, v + "x") != map_grid.point_key(pt, v)
+    # the paper's value given explicitly is the same point as the default
+    assert map_grid.point_key({**pt, "params": {"h": 0.2, "f": 0.7}}, v) == map_grid.point_key(pt, v)
+
+
+def _records(out: Path) -> dict[str, tuple[float, str]]:
+    return {f.stem: (f.stat().st_mtime_ns, f.read_text()) for f in (out / "points").glob("*.json")}
+
+
+@pytest.mark.slow
+def test_killed_map_resumes_without_losing_or_rerunning(tmp_path):
+    grid, out = _grid(tmp_path), tmp_path / "map"
+    code = f"from compare.validity_map import run_map; run_map({str(out)!r}, {str(grid)!r}, jobs=1)"
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[1],
+                            stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(list((out / "points").glob("*.json"))) < 2 if out.exists() else True:
+        if proc.poll() is not None:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    before = _records(out)
+    assert 1 <= len(before) < 4, "the kill must land between points"
+    table = run_map(out, grid, jobs=1)
+    after = _records(out)
+    assert len(table) == 4 and table["key"].is_unique and table["error"].isna().all()
+    assert set(after) == set(table["key"])
+    assert all(after[k] == before[k] for k in before), "a finished point was run again"
+    summary = json.loads((out / "table" / "map_summary.json").read_text())
+    assert summary["points"] == 4 and summary["failed"] == 0 and summary["folder_kind"] == "map"
+
+
+@pytest.mark.slow
+def test_dask_localcluster_gives_the_same_table(tmp_path):
+    """The same map through the Dask executor on a 2-worker LocalCluster: bitwise the same values
+    (every point is computed by the same deterministic code; only wall times differ)."""
+    from distributed import LocalCluster
+
+    grid = _grid(tmp_path)
+    local = run_map(tmp_path / "local", grid, jobs=2)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        dask = run_map(tmp_path / "dask", grid, executor="dask", scheduler=cluster.scheduler_address)
+    a, b = (t.drop(columns=TIMING).sort_values("key").reset_index(drop=True) for t in (local, dask))
+    pd.testing.assert_frame_equal(a, b)
+    assert (tmp_path / "dask" / "table" / TABLE).exists()
+
+
+def test_a_changed_grid_reuses_shared_points(tmp_path, monkeypatch):
+    """Points already in the store are not run again: only the new radius is."""
+    out = tmp_path / "map"
+    calls = []
+    import compare.validity_map as vm
+
+    def fake(point):
+        calls.append((point["params"]["a"], point["radius"]))
+        return {"h_m": point["params"]["h"], "a_m": point["params"]["a"], "radius_m": point["radius"],
+                "engine": point["engine"]}
+
+    monkeypatch.setattr(vm, "evaluate", fake)
+    run_map(out, _grid(tmp_path, TINY.replace("radius = [1.0, 2.0]", "radius = [1.0]")), jobs=1)
+    assert sorted(calls) == [(0.05, 1.0), (0.15, 1.0)]
+    calls.clear()
+    table = run_map(out, _grid(tmp_path), jobs=1)
+    assert sorted(calls) == [(0.05, 2.0), (0.15, 2.0)] and len(table) == 4
+
+
+def test_a_failing_point_is_recorded_and_the_rest_finish(tmp_path, monkeypatch):
+    import compare.validity_map as vm
+
+    def fake(point):
+        if point["params"]["a"] == 0.15:
+            raise UserError("boom")
+        return {"a_m": point["params"]["a"], "radius_m": point["radius"], "engine": point["engine"]}
+
+    monkeypatch.setattr(vm, "evaluate", fake)
+    table = run_map(tmp_path / "map", _grid(tmp_path), jobs=1)
+    assert len(table) == 4 and (table["error"] == "boom").sum() == 2 and table["error"].isna().sum() == 2
+    assert set(table.loc[table["error"].notna(), "a_m"]) == {0.15}
