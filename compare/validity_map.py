@@ -33,7 +33,7 @@ from compare import boundaries, map_grid, resolution
 from compare.costs import point_cost
 from compare.executor import run_points
 from robot.errors import UserError
-from robot.params import _SPEC as PARAM_UNITS  # field -> (unit, kind, meaning)
+from robot.params import unit
 from robot.results import atomic_dir, json_ready, versions
 
 TABLE = "map.parquet"
@@ -70,7 +70,7 @@ _SUFFIX = {"kg": "_kg", "kg m^2": "_kg_m2", "m": "_m", "V s": "_V_s", "H": "_H",
 
 def _named(params: dict) -> dict:
     """A point's parameters under column names with their SI unit (``h_m``, ``m1_kg``, ``f``)."""
-    return {f"{k}{_SUFFIX.get(PARAM_UNITS.get(k, ('1',))[0], '')}": v for k, v in params.items()}
+    return {f"{k}{_SUFFIX.get(unit(k), '')}": v for k, v in params.items()}
 
 
 def _describe(pt: dict) -> str:

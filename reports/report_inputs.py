@@ -30,7 +30,7 @@ DERIVED = (("M", "kg", "m1 + 2 mk"), ("Ns", "N", "each wheel's load at rest, eq.
 
 def _param_units() -> dict:
     """Each parameter's (unit, meaning), from robot.params (its table of units)."""
-    return dict(getattr(params_module, "_SPEC", {}))
+    return params_module.fields_table()
 
 
 def sec_errata(ctx) -> Section:
@@ -78,7 +78,7 @@ def sec_settings(ctx) -> Section:
 
 def _params_table(p: dict) -> Table:
     units = _param_units()
-    rows = [{"parameter": k, "value": v, "unit": units.get(k, ("–",))[0], "meaning": units.get(k, ("", "", ""))[2]}
+    rows = [{"parameter": k, "value": v, "unit": units.get(k, ("–",))[0], "meaning": units.get(k, ("", ""))[1]}
             for k, v in p.items()]
     try:
         params = Params.from_dict({k: (math.inf if v == "inf" else v) for k, v in p.items()})

@@ -95,6 +95,18 @@ LIMITS: dict[str, tuple[float, float]] = {
 }
 
 
+def fields_table() -> dict[str, tuple[str, str]]:
+    """Every numeric Params field's (unit, meaning)."""
+    return {name: (u, text) for name, (u, _kind, text) in _SPEC.items()}
+
+
+def unit(name: str) -> str:
+    """The unit of a Params field ("kg", "m", "1", ...); a UserError for an unknown name."""
+    if name not in _SPEC:
+        raise UserError(f"unknown parameter {name!r}; known: {', '.join(sorted(_SPEC))}")
+    return _SPEC[name][0]
+
+
 def _check_field(name: str, value) -> float:
     """`value` as a float, or a UserError naming the parameter and the rule it breaks."""
     unit, kind, text = _SPEC[name]
