@@ -59,6 +59,7 @@ from drake_model.settings import DEFAULT, DrakeSettings
 from robot.errors import UserError
 from robot.mass_layout import MassProperties, mass_properties
 from robot.params import Params
+from robot.path import PAPER_START
 
 WHEEL_NAMES = ("wheel_right", "wheel_left")  # wheel 1 (y1 = -l), wheel 2 (y1 = +l)
 # Drake's SAP combines two geometries' relaxation times as their sum (measured: see
@@ -124,7 +125,7 @@ def check_time_step(p: Params, s: DrakeSettings) -> int:
 
 
 def build(p: Params, settings: DrakeSettings | None = None,
-          start: tuple[float, float, float] = (0.3, 1.0, 0.0)) -> Robot:
+          start: tuple[float, float, float] = PAPER_START) -> Robot:
     """The robot on the floor, A at (x, y) = start[:2], height r, heading start[2] (default pose)."""
     if not isinstance(p, Params):
         raise UserError(f"the Drake model needs a Params object, got {type(p).__name__}")

@@ -264,14 +264,15 @@ def test_step_steer_runs(p):
 def test_rolling_start_and_slip_columns_match_drake(p):
     """A rolling start has the asked V and Omega with both wheels rolling; the logged material-point
     slip speed equals Drake's own slip_speed() (geometry at the step's start, velocities at its end)."""
-    from drake_model.run import CONTACT_FIELDS, _columns
+    from drake_model.columns import columns
+    from drake_model.simulation import CONTACT_FIELDS
 
     sim = Simulation(p, straight_line(), DEFAULT.replace(settle_s=0.1), (0.0, 0.0, 0.3))
     sim.place(sim.start, 1.2, 0.8)
     rows = np.empty((50, sim.nraw))
     for k in range(50):
         sim.tick(2.9, 1.9, rows[k], k * sim.dt_tick)
-    cols, _ = _columns(p, sim, straight_line(), rows, [None] * 50, False)
+    cols, _ = columns(p, sim, straight_line(), rows, [None] * 50, False)
     assert cols["V_m_s"][0] == pytest.approx(1.2, abs=1e-12)
     assert cols["Omega_rad_s"][0] == pytest.approx(0.8, abs=1e-12)
     assert cols["psi_rad"][0] == pytest.approx(0.3, abs=1e-12)
