@@ -22,7 +22,6 @@ Each point (a row of ``map.parquet``, SI units in the names; docs/map.md):
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -34,7 +33,7 @@ from compare.costs import point_cost
 from compare.executor import run_points
 from robot.errors import UserError
 from robot.params import unit
-from robot.results import atomic_dir, json_ready, versions
+from robot.results import atomic_dir, versions, write_summary
 
 TABLE = "map.parquet"
 
@@ -81,7 +80,7 @@ def _describe(pt: dict) -> str:
 def run_map(out_dir: Path, grid_file: Path | None = None, jobs: int = 1, executor: str = "local",
             scheduler: str | None = None) -> pd.DataFrame:
     """Run (or resume) the map into `out_dir`: every point not yet in its store, each stored the
-    moment it finishes; then ``map.parquet`` and ``map_summary.json`` of every point of the grid."""
+    moment it finishes; then ``table/map.parquet`` and ``table/summary.json`` of every point of the grid."""
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise UserError(f"--out {out_dir}: exists and is not a folder")
@@ -108,12 +107,11 @@ def run_map(out_dir: Path, grid_file: Path | None = None, jobs: int = 1, executo
                cost=point_cost, on_done=on_done)
     table = _table([done[k] for k in keys])
     failed = int(table["error"].notna().sum())
-    with atomic_dir(out_dir / "table") as tmp:
+    with atomic_dir(out_dir / "table", "map") as tmp:
         table.to_parquet(tmp / TABLE, index=False)
         table.to_csv(tmp / "map.csv", index=False)
-        (tmp / "map_summary.json").write_text(json.dumps(json_ready(
-            {"folder_kind": "map", "grid": grid, "points": len(table), "failed": failed, "code_version": version,
-             "versions": versions(), "wall_s": time.perf_counter() - t0}), indent=2, allow_nan=False))
+        write_summary(tmp, {"grid": grid, "points": len(table), "failed": failed, "code_version": version,
+                            "versions": versions(), "wall_s": time.perf_counter() - t0}, "map")
     print(f"map written to {out_dir / 'table' / TABLE}: {len(table)} point(s), {failed} failed, "
           f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
     return table

@@ -113,6 +113,24 @@ def _add_study(sub) -> None:
     sp.set_defaults(fn="cmd_study")
 
 
+def _add_map(sub) -> None:
+    sp = sub.add_parser("map", help="the validity map: where the paper's formulas hold, over a grid of robots",
+                        description="Run (or resume) the validity map: a quasi-static turning ramp at every node of "
+                                    "a grid over h, a, f and the turn radius (or your own axes), judged as the "
+                                    "study's ramps; writes DIR/table/map.parquet, figures and map_summary.md.")
+    sp.add_argument("--grid", metavar="FILE.toml",
+                    help="grid axes, fixed parameters and the Drake subset (default: the built-in grid, "
+                         "docs/map.md)")
+    sp.add_argument("--out", default="runs/map", metavar="DIR",
+                    help="map folder; an existing one is resumed (default: runs/map)")
+    _jobs(sp, "parallel processes (default: all cores)")
+    sp.add_argument("--executor", choices=("local", "dask"), default="local",
+                    help="where points run: local processes or a Dask cluster (default: local)")
+    sp.add_argument("--scheduler", metavar="ADDRESS",
+                    help="Dask scheduler address, with --executor dask (default: none)")
+    sp.set_defaults(fn="cmd_map")
+
+
 def _add_others(sub) -> None:
     sp = sub.add_parser("report", help="rebuild report.md and report.html from a finished study folder",
                         description="Rebuild the report of a finished study folder (and the README's block).")
@@ -137,7 +155,7 @@ def _add_others(sub) -> None:
 def _parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="diffdrive", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True, parser_class=_Parser, metavar="COMMAND")
-    for add in (_add_params, _add_run, _add_study, _add_others):
+    for add in (_add_params, _add_run, _add_study, _add_map, _add_others):
         add(sub)
     return ap
 

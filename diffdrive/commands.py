@@ -145,6 +145,24 @@ def cmd_study(args) -> None:
     publish(out)
 
 
+def cmd_map(args) -> None:
+    if args.executor == "dask" and not args.scheduler:
+        raise UserError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
+    if args.scheduler and args.executor != "dask":
+        raise UserError("--scheduler applies only with --executor dask")
+    from compare.validity_map import run_map
+    from reports import map_report
+
+    out = Path(args.out)
+    jobs = args.jobs if args.jobs is not None else default_jobs()
+    run_map(out, Path(args.grid) if args.grid else None, jobs=jobs, executor=args.executor,
+            scheduler=args.scheduler)
+    files = map_report.figures(out)
+    print(map_report.summary(out), end="")
+    print(f"map: {out / 'table' / 'map.parquet'}, {len(files)} figure(s), {out / 'table' / 'map_summary.md'}",
+          file=sys.stderr)
+
+
 def publish(study_dir: Path) -> None:
     """The recordings and the report of a finished study folder (its data are already safe on disk)."""
     from reports.recording import record_study

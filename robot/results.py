@@ -151,9 +151,10 @@ def versions() -> dict:
 
 
 # ---- folders that say what they are ------------------------------------------------------------
-# summary.json's "folder_kind": a single run (`RunResult.write`), a sweep run (`compare.sweeps`) or a
-# study (`compare.study`). A command writes or reads only its own kind.
-FOLDER_KINDS = ("run", "sweep", "study")
+# summary.json's "folder_kind": a single run (`RunResult.write`), a sweep run (`compare.sweeps`), a
+# study (`compare.study`) or a validity map's table (`compare.validity_map`). A command writes or
+# reads only its own kind.
+FOLDER_KINDS = ("run", "sweep", "study", "map")
 
 
 def folder_kind(folder: str | Path) -> str | None:

@@ -86,7 +86,7 @@ def test_killed_map_resumes_without_losing_or_rerunning(tmp_path):
     assert len(table) == 4 and table["key"].is_unique and table["error"].isna().all()
     assert set(after) == set(table["key"])
     assert all(after[k] == before[k] for k in before), "a finished point was run again"
-    summary = json.loads((out / "table" / "map_summary.json").read_text())
+    summary = json.loads((out / "table" / "summary.json").read_text())
     assert summary["points"] == 4 and summary["failed"] == 0 and summary["folder_kind"] == "map"
 
 
