@@ -22,7 +22,7 @@ def s_curve_reference(paper):
 def study(tmp_path_factory):
     """The quick study (with its report and recordings), run once for every test that reads it."""
     from compare.study import run_study
-    from diffdrive.cli import publish
+    from diffdrive.commands import publish
 
     out = tmp_path_factory.mktemp("study") / "quick"
     summary = run_study(out, quick=True, jobs=2, command="pytest")
