@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 
 from compare import boundaries
-from robot.results import atomic_dir, json_ready
+from robot.results import atomic_dir, json_ready, write_summary
 from robot.scenarios import get
 
 PATH_SAMPLE_M = 0.02  # m: spacing of the reference-path samples written for the reports
@@ -19,7 +19,7 @@ def write_study(out_dir: Path, summary: dict, by: dict, checks: dict, ramps: lis
     """Write the study folder (docs/schema.md) all or nothing: the runs, the reference paths, the
     eq. (5)-on-state series, the tables, the ramps' series and summary.json (its ``wall_s`` last)."""
     keys = list(dict.fromkeys(boundaries.ramp_key(pt) for pt, _ in ramps))
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, "study") as tmp:
         for (scenario, model), res in by.items():
             res.write(tmp / "runs" / scenario / model)
         for scenario in {s for s, _ in by}:  # the reference path, for reports that must not rebuild it
@@ -44,7 +44,7 @@ def write_study(out_dir: Path, summary: dict, by: dict, checks: dict, ramps: lis
             row = summary["boundaries"][keys.index(boundaries.ramp_key(pt))]
             v["series"].to_parquet(tmp / row["engines"][v["engine"]]["series_file"], index=False)
         summary["wall_s"] = time.perf_counter() - t_start
-        (tmp / "summary.json").write_text(json.dumps(json_ready(summary), indent=2, allow_nan=False))
+        write_summary(tmp, summary, "study")
 
 
 def ramp_rows(ramps: list) -> list[dict]:

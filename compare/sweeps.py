@@ -7,8 +7,6 @@ of ``tables/boundaries``, for the delta sweep those of ``tables/delta_sweep``) a
 
 from __future__ import annotations
 
-import json
-
 import pandas as pd
 
 from compare import boundaries, delta_sweep, runners
@@ -16,7 +14,7 @@ from compare.costs import point_cost
 from compare.executor import run_points
 from robot.errors import UserError
 from robot.params import Params
-from robot.results import atomic_dir, json_ready, versions
+from robot.results import atomic_dir, versions, write_summary
 
 SWEEPS = ("delta-sweep", "boundary-map", "liftoff")
 
@@ -59,11 +57,11 @@ def run_sweep(name: str, model: str, out_dir, quick: bool = False, jobs: int = 1
     rows = [o.value for o in outcomes if o.ok]
     failures = [{"point": o.point, "error": o.error} for o in outcomes if not o.ok]
     table = pd.DataFrame(rows)
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, "sweep") as tmp:
         table.to_parquet(tmp / "sweep.parquet", index=False)
         summary = {"scenario": name, "model": model, "params": p.to_dict(), "rows": rows, "failures": failures,
                    "versions": versions()}
-        (tmp / "summary.json").write_text(json.dumps(json_ready(summary), indent=2, allow_nan=False))
+        write_summary(tmp, summary, "sweep")
     if failures:
         raise UserError(f"{len(failures)} of {len(points)} point(s) failed (recorded in {out_dir}/summary.json)")
     return table
