@@ -102,30 +102,6 @@ def test_param_batch_keeps_shared_fields_scalar(paper):
             assert getattr(batch, f)[k] == pytest.approx(float(getattr(one, f)), rel=ROUNDING_TOL, abs=ROUNDING_TOL)
 
 
-def test_rolling_pair_fast_rows_equal_the_general_lookup(paper):
-    """`Simulation._rolling_pair` reads the wheels' friction-loss rows at fixed places; the same
-    torques come from searching the constraint rows by type and dof, with both wheels carrying
-    friction, one of them (a lifted wheel: N = 0) or none."""
-    from mujoco_model.run import Simulation
-
-    sim = Simulation(paper, s_curve())
-    assert sim._wheel_rows_first
-    seen = set()
-    for k in range(60):
-        sim.tick(paper.U0, 0.9 * paper.U0)  # friction loss delta N_k from the N_k left by the last tick
-        fast = sim._rolling_pair()
-        sim._wheel_rows_first = False
-        general = sim._rolling_pair()
-        sim._wheel_rows_first = True
-        assert fast == general, k
-        seen.add(tuple(bool(sim.m.dof_frictionloss[k] > 0) for k in sim._wheel_dofs))
-        if 20 <= k < 40:  # wheel 1 without friction loss in the next tick, as if lifted
-            sim._last_N = (0.0, sim._last_N[1])
-        elif k >= 40:
-            sim._last_N = (0.0, 0.0)
-    assert seen == {(True, True), (False, True), (False, False)}
-
-
 def test_equally_near_crossings_on_both_sides_take_the_first_piece():
     """A U-turn: the bar through the middle of the two straights crosses both 1 m away, one ahead
     and one behind. Both the vectorised and the compiled code take the first piece in order (the

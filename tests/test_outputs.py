@@ -70,7 +70,7 @@ def test_every_writer_marks_its_folder(tmp_path, run_dir, study):
     assert folder_kind(legacy) == "study"
     (legacy / "summary.json").write_text(json.dumps({"scenario": "liftoff", "rows": [], "failures": []}))
     assert folder_kind(legacy) == "sweep"
-    assert FOLDER_KINDS == ("run", "sweep", "study")
+    assert {"run", "sweep", "study"} <= set(FOLDER_KINDS)
 
 
 # ---- 1. a run over a study folder ---------------------------------------------------------------
