@@ -1,7 +1,10 @@
 """The MuJoCo contact model of the paper's robot: the independent reference for the reduced model.
 
-``build`` makes the model from `Params` with `mujoco.MjSpec`; ``run`` runs scenarios;
-``settings`` holds the solver settings; ``convergence`` is the study that chose them.
+``build`` makes the model from `Params` with `mujoco.MjSpec`; ``simulation`` steps one robot
+control tick by control tick; ``run`` runs scenarios (the control loop); ``columns`` turns its raw
+log rows into the result's columns; ``settings`` holds the solver settings; ``convergence`` is the
+study that chose them (its rows ``convergence_variants``, single measurements
+``convergence_measurements``, markdown ``convergence_report``).
 This package never uses the ``analytic`` package or any of the paper's equations of motion.
 """
 

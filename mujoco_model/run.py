@@ -171,4 +171,3 @@ def run_scenario(p: Params, scenario: Scenario, duration_s: float | None = None,
                x_stop=scenario.x_stop, start=scenario.start, settings=settings,
                log_rate_hz=log_rate_hz, name=scenario.name,
                initial_velocity=tuple(getattr(scenario, "initial_velocity", (0.0, 0.0))))
-
