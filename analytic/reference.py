@@ -43,8 +43,9 @@ class ReferenceSettings:
 
 
 def simulate(p: Params, scenario: Scenario, duration_s: float | None = None,
-             settings: ReferenceSettings | None = None) -> RunResult:
-    """Run `scenario` with the reduced model from the paper's initial state."""
+             settings: ReferenceSettings | None = None, progress=None) -> RunResult:
+    """Run `scenario` with the reduced model from the paper's initial state. `progress(t, t_end)`,
+    if given, is called after every hybrid segment (a wheel-mode switch, a voltage break)."""
     st = settings or ReferenceSettings()
     t_end = float(scenario.duration_s if duration_s is None else duration_s)
     if not t_end > 0:
@@ -64,6 +65,8 @@ def simulate(p: Params, scenario: Scenario, duration_s: float | None = None,
         for name, t_ev in fired.recorded:
             events.append(Event(float(t_ev), name[0], name[1]))
         t, y = float(sol.t[-1]), sol.y[:, -1].copy()
+        if progress is not None:
+            progress(t, t_end)
         if fired.terminal is None:
             if t >= t_end:
                 break

@@ -34,10 +34,15 @@ __all__ = ["EXTRA_COLUMNS", "Simulation", "run", "run_scenario"]  # EXTRA_COLUMN
 VoltageFn = Callable[[Params, float], tuple[float, float]]
 
 
+# control ticks between two calls of a run's progress callback (diffdrive.progress): 0.1 s of
+# simulated time at 1 kHz, so the callback costs nothing measurable
+PROGRESS_EVERY_TICKS = 100
+
+
 def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s: float,
         x_stop: float | None = None, start: tuple[float, float, float] | None = None,
         settings: DrakeSettings | None = None, log_rate_hz: float = 500.0,
-        initial_velocity: tuple[float, float] = (0.0, 0.0), name: str = "custom") -> RunResult:
+        initial_velocity: tuple[float, float] = (0.0, 0.0), name: str = "custom", progress=None) -> RunResult:
     """Run the Drake model on `path` (the pure function API, as ``mujoco_model.run.run``).
 
     voltages: ``(p, t) -> (U1, U2)`` open-loop inputs (clipped to +-p.U_max), or None for the
@@ -58,7 +63,7 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     if tuple(initial_velocity) != (0.0, 0.0):
         sim.place(sim.start, *(float(v) for v in initial_velocity))
     wall_settled = _time.perf_counter()
-    raw, readings, end_detail = _loop(p, sim, path, voltages, duration_s, x_stop, every)
+    raw, readings, end_detail = _loop(p, sim, path, voltages, duration_s, x_stop, every, progress=progress)
     sim.check()
     if end_detail is None:
         x = sim.state()
@@ -83,7 +88,7 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
 
 
 def _loop(p: Params, sim: Simulation, path: Path, voltages: VoltageFn | None, duration_s: float,
-          x_stop: float | None, every: int):
+          x_stop: float | None, every: int, progress=None):
     """The control loop: ticks 0 .. n (t = k dt_tick), inputs from the closed loop or `voltages`,
     a raw row every `every` ticks and at the end. Returns the raw rows, the closed loop's sensor
     readings per row and how the run ended (None: `x_stop` not reached)."""
@@ -99,6 +104,8 @@ def _loop(p: Params, sim: Simulation, path: Path, voltages: VoltageFn | None, du
     xq = sim._cq + 4  # index of A's x in the positions
     for k in range(n_ticks + 1):
         t = k * sim.dt_tick  # exact tick times for the inputs (voltage steps land on their tick)
+        if progress is not None and k % PROGRESS_EVERY_TICKS == 0:
+            progress(t, duration_s, steps=sim.steps)
         x = sim.state()
         last = k == n_ticks
         if x_stop is not None and x[xq] >= x_stop:
@@ -139,7 +146,7 @@ def _drake_version() -> str | None:
 
 
 def run_scenario(p: Params, scenario: Scenario, duration_s: float | None = None,
-                 settings: DrakeSettings | None = None, log_rate_hz: float = 500.0) -> RunResult:
+                 settings: DrakeSettings | None = None, log_rate_hz: float = 500.0, progress=None) -> RunResult:
     """Run one of ``robot.scenarios.SCENARIOS`` (or any `Scenario`) on the Drake model: its
     path, open-loop voltages (or the closed loop), start pose, rolling start, duration, x_stop."""
     if not isinstance(scenario, Scenario):
@@ -148,4 +155,4 @@ def run_scenario(p: Params, scenario: Scenario, duration_s: float | None = None,
                duration_s=scenario.duration_s if duration_s is None else duration_s,
                x_stop=scenario.x_stop, start=scenario.start, settings=settings,
                log_rate_hz=log_rate_hz, name=scenario.name,
-               initial_velocity=tuple(getattr(scenario, "initial_velocity", (0.0, 0.0))))
+               initial_velocity=tuple(getattr(scenario, "initial_velocity", (0.0, 0.0))), progress=progress)

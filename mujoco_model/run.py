@@ -34,11 +34,16 @@ __all__ = ["EXTRA_COLUMNS", "Simulation", "run", "run_scenario"]  # EXTRA_COLUMN
 VoltageFn = Callable[[Params, float], tuple[float, float]]
 
 
+# control ticks between two calls of a run's progress callback (diffdrive.progress): 0.1 s of
+# simulated time at 1 kHz, so the callback costs nothing measurable
+PROGRESS_EVERY_TICKS = 100
+
+
 def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s: float,
         x_stop: float | None = None, start: tuple[float, float, float] | None = None,
         settings: MujocoSettings | None = None, log_rate_hz: float = 500.0,
         initial_velocity: tuple[float, float] = (0.0, 0.0), actuation: bool = True,
-        name: str = "custom", record: bool = True) -> RunResult:
+        name: str = "custom", record: bool = True, progress=None) -> RunResult:
     """Run the MuJoCo model on `path` (the pure function API used by scenarios and sweeps).
 
     voltages: ``(p, t) -> (U1, U2)`` open-loop inputs, or None for the closed loop of eq. (9)
@@ -62,7 +67,7 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     if initial_velocity != (0.0, 0.0):
         sim.place(sim.start, *initial_velocity)
     wall_settled = _time.perf_counter()
-    raw, readings, end_detail = _loop(p, sim, path, voltages, duration_s, x_stop, every, record)
+    raw, readings, end_detail = _loop(p, sim, path, voltages, duration_s, x_stop, every, record, progress=progress)
     sim.check()  # the ticks since the last periodic check
     if end_detail is None:
         raise UserError(f"MuJoCo run {name!r}: duration {duration_s:g} s ran out before x of A reached "
@@ -87,7 +92,7 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
 
 
 def _loop(p: Params, sim: Simulation, path: Path, voltages: VoltageFn | None, duration_s: float,
-          x_stop: float | None, every: int, record: bool):
+          x_stop: float | None, every: int, record: bool, progress=None):
     """The control loop: ticks 0 .. n (t = k dt_tick), inputs from the closed loop or `voltages`,
     a raw row every `every` ticks and at the end. Returns the raw rows (None if not `record`), the
     closed loop's sensor readings per row and how the run ended (None: `x_stop` not reached)."""
@@ -104,6 +109,8 @@ def _loop(p: Params, sim: Simulation, path: Path, voltages: VoltageFn | None, du
     dt_tick = sim.dt_tick
     for k in range(n_ticks + 1):
         t = k * dt_tick  # exact tick times for the inputs (voltage steps land on their tick)
+        if progress is not None and k % PROGRESS_EVERY_TICKS == 0:
+            progress(t, duration_s, steps=sim.steps)
         if x_stop is not None and qpos[0] >= x_stop:
             end_detail = f"x of A = {d.qpos[0]:.4f} m >= x_stop = {x_stop:g} m"
             if record:
@@ -157,7 +164,7 @@ def _reading_kernel(qpos, lines, arcs, distance, halfwidth, last_sign):
 
 
 def run_scenario(p: Params, scenario: Scenario, duration_s: float | None = None,
-                 settings: MujocoSettings | None = None, log_rate_hz: float = 500.0) -> RunResult:
+                 settings: MujocoSettings | None = None, log_rate_hz: float = 500.0, progress=None) -> RunResult:
     """Run one of ``robot.scenarios.SCENARIOS`` (or any `Scenario`) on the MuJoCo model.
 
     Uses the scenario's path, open-loop voltages (or the closed loop), start pose, rolling start
@@ -170,4 +177,4 @@ def run_scenario(p: Params, scenario: Scenario, duration_s: float | None = None,
                duration_s=scenario.duration_s if duration_s is None else duration_s,
                x_stop=scenario.x_stop, start=scenario.start, settings=settings,
                log_rate_hz=log_rate_hz, name=scenario.name,
-               initial_velocity=tuple(getattr(scenario, "initial_velocity", (0.0, 0.0))))
+               initial_velocity=tuple(getattr(scenario, "initial_velocity", (0.0, 0.0))), progress=progress)
