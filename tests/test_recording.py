@@ -15,11 +15,11 @@ import pandas as pd
 import pytest
 from rerun.chunk import RrdReader
 
-from reports import recording
+from reports import recording, recording_events, recording_render
 from reports.recording import FORCE_SCALE_M_PER_N, TIMELINE, record_runs, record_study, recording_id
 from robot.errors import UserError
 from robot.params import Params
-from robot.results import Event, RunResult
+from robot.results import Event, RunResult, json_ready
 from robot.scenarios import get
 
 STEER_S = 3.6  # s: past the steering step (3 s) and MuJoCo's line_lost (3.53 s)
@@ -53,10 +53,17 @@ class Rrd:
         self.entities = set(self.static) | set(self.temporal)
         self.blueprint_entities: set[str] = set()
         self.view_queries: list[str] = []  # the blueprint's view contents, one query line each
+        self.blueprint_names: list[str] = []  # names of views and containers
+        self.blueprint_components: set[str] = set()
         for chunk in reader.stream(store=self.blueprints[0]) if self.blueprints else []:
             self.blueprint_entities.add(chunk.entity_path)
-            for q in chunk.to_record_batch().to_pydict().get("ViewContents:query", []):
+            batch = chunk.to_record_batch().to_pydict()
+            for q in batch.get("ViewContents:query", []):
                 self.view_queries += q or []
+            for key, values in batch.items():
+                if key.endswith(":display_name") or key.endswith(":name"):
+                    self.blueprint_names += [v[0] if isinstance(v, list) else v for v in values if v]
+                self.blueprint_components.add(key)
 
     def times_s(self, entity: str, comp: str) -> np.ndarray:
         return np.array([t for t, _ in self.temporal[entity][comp]]) * 1e-9
@@ -79,7 +86,7 @@ def _with_onsets(res: RunResult, events: list[Event]) -> RunResult:
 @pytest.fixture(scope="module")
 def runs():
     from analytic.reference import simulate
-    from compare.study import eq5_on_state_table
+    from compare.verdicts import eq5_on_state_table
     from mujoco_model.run import run_scenario
 
     p = Params()
@@ -102,6 +109,8 @@ def study(runs, tmp_path_factory):
     for scenario in ("step-steer", "static"):
         for model, res in runs[scenario].items():
             res.write(root / "runs" / scenario / model)
+        xy = get(scenario).path.sample(0.02)  # as the study writes it
+        pd.DataFrame({"x_m": xy[:, 0], "y_m": xy[:, 1]}).to_parquet(root / "runs" / scenario / "reference_path.parquet")
     runs["eq5"].to_parquet(root / "runs" / "step-steer" / "eq5_on_mujoco_state.parquet", index=False)
     m = runs["step-steer"]["mujoco"]
     series = m.to_pandas().iloc[::10].reset_index(drop=True)  # 50 Hz, as the study's ramps
@@ -115,7 +124,9 @@ def study(runs, tmp_path_factory):
            "proportional_split_VOmega": float(vomega.max()) * 0.7, "ext_liftoff_VOmega": None,
            "engines": {"mujoco": {"sliding_onset_VOmega": 0.1, "sliding_onset_kind": "lateral",
                                   "series_file": "ramps/ramp00_mujoco.parquet"}}}
-    (root / "summary.json").write_text(json.dumps({"mode": "quick", "verdicts": [], "boundaries": [row]}))
+    params = json_ready(Params(l=0.21).to_dict())  # the study's robot, not the defaults
+    (root / "summary.json").write_text(json.dumps({"mode": "quick", "verdicts": [], "boundaries": [row],
+                                                   "params": params, "mujoco_settings": {"caster_radius": 0.025}}))
     (root / "tables").mkdir()
     pd.DataFrame([{"ramp": 0, "engine": "mujoco", "t_s": 1.0, "event": "sliding_onset", "kind": "lateral", "wheel": 2,
                    "VOmega_m_s2": 0.1, "radius_m": 1.0},
@@ -185,7 +196,7 @@ def test_runs_events_are_text_logs(runs, steer_rrd):
         levels = [v[0] for v in r.values(f"/events/{model}", "TextLog:level")]
         assert len(texts) == len(res.events)
         np.testing.assert_allclose(r.times_s(f"/events/{model}", "TextLog:text"), [e.t_s for e in res.events],
-                                   atol=1e-9)
+                                   atol=recording_events.LOG_TIME_RESOLUTION_S / 2)
         assert levels == ["WARN" if e.kind in ("slip_onset", "liftoff", "line_lost") else "INFO" for e in res.events]
     onsets = r.static["/world/mujoco/onsets"]
     labels = onsets["Points3D:labels"][0]
@@ -255,16 +266,26 @@ def test_boundary_map(study, runs):
     np.testing.assert_allclose(v, series["V_m_s"] * series["Omega_rad_s"].abs())
     _, util = r.scalars(f"{base}/util/util1")
     np.testing.assert_array_equal(util, series["util1"])
-    texts = [x[0] for x in r.values(f"{base}/events", "TextLog:text")]
+    observed = [x[0] for x in r.values(f"{base}/events", "TextLog:text")]
     levels = [x[0] for x in r.values(f"{base}/events", "TextLog:level")]
-    assert len(texts) == 2 + 6  # the ramp's two observed onsets (not ramp 1's) and six predictions
-    assert levels.count("WARN") == 2 and sum("predicted" in s for s in texts) == 6
+    assert len(observed) == 2 and levels == ["WARN", "WARN"]  # the ramp's two observed onsets (not ramp 1's)
+    texts = [x[0] for x in r.values(f"{base}/predictions", "TextLog:text")]
+    assert len(texts) == 6 and all("predicted" in s for s in texts)  # six predictions
+    assert all(s.startswith("h0.075 f0.7 R1 mujoco: ") for s in observed + texts)  # the ramp's short name
     assert any("not reached" in s for s in texts)
     assert any("determinate turn limit" in s and "reached here" in s for s in texts)
-    # the eq. 8 prediction is logged where the measured V|Omega| first reaches it
+    # the eq. 8 prediction is logged where the measured V|Omega| first reaches it (to the log's resolution)
     q = json.loads((study / "summary.json").read_text())["boundaries"][0]["eq8_slip_VOmega"]
-    t_pred = r.times_s(f"{base}/events", "TextLog:text")[[i for i, s in enumerate(texts) if "eq. 8 slip" in s][0]]
-    assert math.isclose(t_pred, t[np.argmax(v >= q)], abs_tol=1e-9)
+    t_pred = r.times_s(f"{base}/predictions", "TextLog:text")[[i for i, s in enumerate(texts) if "eq. 8 slip" in s][0]]
+    assert math.isclose(t_pred, t[np.argmax(v >= q)], abs_tol=recording_events.LOG_TIME_RESOLUTION_S / 2)
+    # the robot is the study's (summary.json params: l = 0.21 m) with the ramp's h, f, a, and the
+    # caster MuJoCo's settings give
+    wheels = r.static[f"{base}/world/mujoco/robot/wheels"]["Cylinders3D:centers"][0]
+    assert [round(c[1], 6) for c in wheels] == [-0.21, 0.21]
+    caster = r.static[f"{base}/world/mujoco/robot/caster"]["Ellipsoids3D:half_sizes"][0]
+    assert caster[0][0] == pytest.approx(0.025)
+    # the tab's name is short
+    assert "h0.075 f0.7 R1 mujoco" in r.blueprint_names
 
 
 def test_deterministic(runs, tmp_path):
@@ -302,3 +323,70 @@ def test_missing_inputs_are_user_errors(study, tmp_path):
     with pytest.raises(UserError, match="missing.parquet"):
         recording.record_boundary_map(study, tmp_path / "b.rrd", summary)
     assert not (tmp_path / "b.rrd").exists()
+
+
+# ------------------------------------------------------------------------- what the viewer shows
+
+def _engine_run(m: RunResult, model: str, events: list[Event]) -> RunResult:
+    return RunResult(m.scenario, model, m.params, {k: v.copy() for k, v in m.columns.items()}, events, m.extra)
+
+
+def test_engine_events_one_entry_per_state_change(runs, tmp_path):
+    """Every engine's events on the one timeline, WARN for the onsets, a repeat of a state left out."""
+    m = runs["step-steer"]["mujoco"]
+    ev = [Event(0.9, "saturation", "wheel 1", {"wheel": 1}), Event(0.95, "saturation", "wheel 1", {"wheel": 1}),
+          Event(1.0, "sliding_onset", "wheel 2 lateral", {"wheel": 2}),
+          Event(1.1, "sliding_onset", "wheel 2 lateral", {"wheel": 2}),  # a repeat: still sliding
+          Event(1.2, "sliding_end", "wheel 2", {"wheel": 2}), Event(1.3, "sliding_onset", "wheel 2", {"wheel": 2}),
+          Event(1.4, "liftoff", "wheel 1", {"wheel": 1}), Event(1.45, "liftoff", "wheel 1", {"wheel": 1}),
+          Event(1.5, "touchdown", "wheel 1", {"wheel": 1}), Event(3.5281234, "line_lost", "lost"),
+          Event(3.6, "end", "t reached")]
+    drake = _engine_run(m, "drake", ev)
+    r = Rrd(record_runs({"mujoco": m, "drake": drake}, tmp_path / "e.rrd"))
+    texts = [v[0] for v in r.values("/events/drake", "TextLog:text")]
+    levels = [v[0] for v in r.values("/events/drake", "TextLog:level")]
+    kinds = [s.split(": ")[1] for s in texts]
+    assert kinds == ["saturation", "sliding_onset", "sliding_end", "sliding_onset", "liftoff", "touchdown",
+                     "line_lost", "end"]
+    assert levels == ["WARN", "WARN", "INFO", "WARN", "WARN", "INFO", "WARN", "INFO"]
+    t = r.times_s("/events/drake", "TextLog:text")
+    assert t[6] == pytest.approx(3.528, abs=1e-9) and "(t = 3.52812 s)" in texts[6]  # readable time, exact text
+    assert "/events/mujoco" in r.entities and r.timelines == {TIMELINE}
+
+
+def test_plot_range_is_not_flattened_by_a_spike():
+    from reports.recording_signals import plot_range
+
+    t = np.linspace(0, 5, 2501)
+    n = 19.5 + 0.5 * np.sin(t)
+    n[3] = 400.0  # a contact spike
+    (lo, hi), corner = plot_range([(t, n, "mujoco N1")], (800, 250))
+    assert 18.5 < lo < 19.0 and 20.0 < hi < 21.5 and corner in ("RightTop", "LeftTop", "RightBottom", "LeftBottom")
+    (lo, hi), _ = plot_range([(t, np.full_like(t, 19.46666), "static N1")])
+    assert hi - lo > 0.3  # a constant is drawn flat, not its last digits
+
+
+def test_viewer_defaults(steer_rrd):
+    """The 3D view opens on the robot, plots have their own y range and legend corner, each model has
+    one drawn label and the onset markers' labels show only on hovering."""
+    r = steer_rrd
+    assert {"EyeControls3D:position", "EyeControls3D:look_target", "EyeControls3D:tracking_entity",
+            "ScalarAxis:range", "PlotLegend:corner", "TextLogColumns:text_log_columns"} <= r.blueprint_components
+    labels = sorted(e for e in r.entities if e.endswith("/robot/label"))
+    assert labels == sorted(f"/world/{m}/robot/label" for m in ("analytic", "analytic-consistent", "mujoco"))
+    assert r.static["/world/mujoco/onsets"]["Points3D:show_labels"][0] in (False, [False])
+    assert {"all signals", "drive"} <= set(r.blueprint_names)
+
+
+@pytest.mark.slow
+def test_default_blueprints_render(study, tmp_path):
+    """rerun's viewer (headless: Xvfb, Mesa's Vulkan) draws every recording's default blueprint with
+    content (CI: apt-get install -y xvfb xauth mesa-vulkan-drivers)."""
+    why = recording_render.can_render()
+    if why:
+        pytest.skip(why)
+    record_study(study)
+    stats = recording_render.render_study(study, tmp_path)
+    assert sorted(p.name for p in stats) == ["boundary-map.png", "static.png", "step-steer.png"]
+    for png, (share, colours) in stats.items():
+        assert share >= recording_render.MIN_CONTENT_SHARE and colours >= recording_render.MIN_COLOURS, (png, share)

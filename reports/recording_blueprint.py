@@ -1,0 +1,211 @@
+"""The default blueprints (layouts) of the recordings: which views each tab has, what each view
+shows, its y range and legend corner, and where the 3D camera starts. Part of `reports.recording`.
+
+Every plot gets a y range from its own data (`recording_signals.plot_range`: brief contact spikes
+run off the plot instead of flattening it, and the legend gets a corner free of data); the 3D
+views open on the robot (a camera behind and above its start, following it); the event logs show
+the time, level and text (the entity path is in the text already).
+"""
+
+from __future__ import annotations
+
+import math
+
+from reports.recording_load import Ramp
+from reports.recording_ramps import ramp_vomega_series
+from reports.recording_signals import EQ5_ROOT, plot_range
+from reports.recording_style import PREDICTIONS, TIMELINE, VOMEGA_ENTITY, stable_uuid
+from reports.recording_world import eye
+
+
+class Plots:
+    """Makes time-series views whose y range and legend follow the data of their contents."""
+
+    def __init__(self, data: dict):
+        self.data = data  # entity path -> (t, values, series name)
+
+    def has(self, contents: list[str]) -> bool:
+        return any(c in self.data for c in contents)
+
+    def view(self, name: str, contents: list[str], size: tuple[float, float] = (800.0, 250.0)):
+        """A plot of `contents` (entity paths) whose plot area is about `size` points wide and high
+        in the default 1800 x 1100 window."""
+        import rerun.blueprint as rrb
+
+        contents = [c for c in contents if c in self.data] or contents
+        fit = plot_range([self.data[c] for c in contents if c in self.data], size)
+        if fit is None:
+            return rrb.TimeSeriesView(name=name, origin="/", contents=contents)
+        (lo, hi), corner = fit
+        return rrb.TimeSeriesView(name=name, origin="/", contents=contents,
+                                  axis_y=rrb.ScalarAxis(range=(lo, hi), zoom_lock=False),
+                                  plot_legend=rrb.PlotLegend(corner=corner, visible=True))
+
+
+def event_log(name: str, origin: str, contents: list[str] | None = None):
+    import rerun.blueprint as rrb
+    from rerun.blueprint.encodings import TextLogColumn, TimelineColumn
+
+    return rrb.TextLogView(name=name, origin=origin, contents=contents or "$origin/**", columns=rrb.TextLogColumns(
+        timeline_columns=[TimelineColumn(TIMELINE)],
+        text_log_columns=[TextLogColumn("loglevel"), TextLogColumn("body"),
+                          TextLogColumn("entitypath", visible=False)]))
+
+
+def scene_view(name: str, origin: str, robot: str | None, camera: dict | None):
+    """A 3D view of `origin`, its camera at `camera` (position, look_target) following `robot`."""
+    import rerun.blueprint as rrb
+
+    if camera is None:
+        return rrb.Spatial3DView(name=name, origin=origin)
+    return rrb.Spatial3DView(name=name, origin=origin, eye_controls=rrb.EyeControls3D(
+        kind="Orbital", position=camera["position"], look_target=camera["look_target"], eye_up=[0, 0, 1],
+        tracking_entity=robot))
+
+
+def _main_tab(scenario: str, per_model, plots: Plots, scene, log):
+    import rerun.blueprint as rrb
+
+    def n_plot(k: int, size, with_eq5: bool = True):
+        eq5 = [f"{EQ5_ROOT}/N{k}_eq5", f"{EQ5_ROOT}/N{k}_ext"] if with_eq5 else []
+        side = "right" if k == 1 else "left"
+        return plots.view(f"N{k} ({side} wheel), N", per_model(f"N/N{k}") + eq5, size)
+
+    if scenario == "s-curve":
+        size = (850, 270)
+        return rrb.Horizontal(rrb.Vertical(scene, log, row_shares=[3, 1]),
+                              rrb.Vertical(plots.view("Delta, m", per_model("Delta"), size), n_plot(1, size),
+                                           n_plot(2, size)), column_shares=[1, 1], name="s-curve")
+    if scenario == "step-steer":  # the models' N next to MuJoCo's N against eq. 5 / 5-ext on its state
+        size = (500, 270)
+        rows = []
+        for k in (1, 2):
+            eq5 = [f"/mujoco/N/N{k}", f"{EQ5_ROOT}/N{k}_eq5", f"{EQ5_ROOT}/N{k}_ext"]
+            row = [n_plot(k, size, with_eq5=False)]
+            if plots.has(eq5[1:]):
+                row.append(plots.view(f"N{k}: MuJoCo against eq. 5 and 5-ext on its state, N", eq5, size))
+            rows.append(rrb.Horizontal(*row))
+        omega = [plots.view("Omega, rad/s", per_model("Omega"), size)]
+        if plots.has([f"{EQ5_ROOT}/Omegadot"]):
+            omega.append(plots.view("dOmega/dt of MuJoCo (in eq. 5), rad/s^2", [f"{EQ5_ROOT}/Omegadot"], size))
+        return rrb.Horizontal(rrb.Vertical(*rows, rrb.Horizontal(*omega)),
+                              rrb.Vertical(scene, log, row_shares=[3, 1]), column_shares=[3, 2], name="step-steer")
+    if scenario == "static":
+        size = (850, 200)
+        return rrb.Horizontal(
+            rrb.Vertical(n_plot(1, size), n_plot(2, size), plots.view("N caster, N", per_model("N/Ncaster"), size),
+                         log),
+            scene, name="static")
+    size = (850, 200)
+    return rrb.Horizontal(rrb.Vertical(scene, log, row_shares=[3, 1]),
+                          rrb.Vertical(n_plot(1, size), n_plot(2, size), plots.view("V, m/s", per_model("V"), size),
+                                       plots.view("Omega, rad/s", per_model("Omega"), size)), name=scenario)
+
+
+def _grid(name: str, views: list[tuple[str, list[str]]], plots: Plots):
+    """A grid tab of the `views` (title, contents) that have data, each plot one model per series."""
+    import rerun.blueprint as rrb
+
+    shown = [(n, c) for n, c in views if plots.has(c)]
+    ncol = max(1, math.ceil(math.sqrt(len(shown))))
+    nrow = max(1, math.ceil(len(shown) / ncol))
+    size = (1800 / ncol - 60, 1000 / nrow - 60)
+    return rrb.Grid(*(plots.view(n, c, size) for n, c in shown), grid_columns=ncol, name=name)
+
+
+def _signals_tabs(per_model, plots: Plots) -> list:
+    """"all signals" (motion, forces, friction) and "drive" (currents, voltages, tilt, wheel modes):
+    one plot per quantity and wheel, so that a plot's series are the models."""
+    motion = [("V, m/s", per_model("V")), ("Omega, rad/s", per_model("Omega")), ("Delta, m", per_model("Delta")),
+              ("V |Omega|, m/s^2", per_model(VOMEGA_ENTITY)), ("N1 (right), N", per_model("N/N1")),
+              ("N2 (left), N", per_model("N/N2")), ("N caster, N", per_model("N/Ncaster")),
+              ("eq. 8 margin", per_model("slip_margin_eq8")), ("utilisation 1 (right)", per_model("util/util1")),
+              ("utilisation 2 (left)", per_model("util/util2")),
+              ("N1 (right), eq. 5 as printed, N", per_model("N/N1_printed_eq5")),
+              ("N2 (left), eq. 5 as printed, N", per_model("N/N2_printed_eq5"))]
+    drive = [("i1 (right), A", per_model("current/i1")), ("i2 (left), A", per_model("current/i2")),
+             ("U1 (right), V", per_model("voltage/U1")), ("U2 (left), V", per_model("voltage/U2")),
+             ("roll, rad", per_model("tilt/roll")), ("pitch, rad", per_model("tilt/pitch")),
+             ("wheel 1 mode", per_model("mode/mode1")), ("wheel 2 mode", per_model("mode/mode2"))]
+    return [_grid("all signals", motion, plots), _grid("drive", drive, plots)]
+
+
+def run_blueprint(scenario: str, results: dict, data: dict):
+    """The default blueprint of `record_runs`: the scenario's question, then all signals.
+    `data`: entity path -> (t, values) of every series written."""
+    import rerun.blueprint as rrb
+
+    models = list(results)
+
+    def per_model(*entities: str) -> list[str]:
+        return [f"/{m}/{e}" for m in models for e in entities]
+
+    plots = Plots(data)
+    first = next(iter(results.values()))
+    scene = scene_view("3D scene", "/world", f"/world/{models[0]}/robot", eye(first.columns, first.params))
+    main = _main_tab(scenario, per_model, plots, scene, event_log("events", "/events"))
+    tabs = rrb.Tabs(main, *_signals_tabs(per_model, plots), active_tab=0)
+    return rrb.Blueprint(stable_ids(tabs, scenario), collapse_panels=True)
+
+
+def stable_ids(part, key: str, _counter: list | None = None):
+    """Give a blueprint's containers and views ids derived from `key` and their place in the tree
+    (rerun draws random ones), so that the same recording gets the same blueprint."""
+    import rerun.blueprint as rrb
+
+    counter = [0] if _counter is None else _counter
+    part.id = stable_uuid(f"blueprint/{key}/{counter[0]}")
+    counter[0] += 1
+    if isinstance(part, rrb.Container):
+        for child in part.contents:
+            stable_ids(child, key, counter)
+    return part
+
+
+def _ramp_tab(ramp: Ramp):
+    import rerun.blueprint as rrb
+
+    base = f"/ramps/{ramp.name}"
+    s = ramp.series
+    t = s["t_s"].to_numpy(float)
+    data = {f"{base}/{e}": (t, s[c].to_numpy(float), f"{e} ({ramp.row.get('engine', '')})") for e, c in
+            (("util/util1", "util1"), ("util/util2", "util2"), ("N/N1", "N1_N"), ("N/N2", "N2_N"),
+             ("N/Ncaster", "Ncaster_N")) if c in s}
+    data.update(ramp_vomega_series(ramp))
+    plots, size = Plots(data), (1000.0, 270.0)
+    vomega = [f"{base}/VOmega/measured"] + [f"{base}/VOmega/{k}" for k, _c, _l in PREDICTIONS]
+    world = f"{base}/world"
+    camera = eye({c: s[c].to_numpy(float) for c in ("x_m", "y_m", "psi_rad")}, ramp.params)
+    return rrb.Horizontal(
+        rrb.Vertical(plots.view("friction utilisation (wheel 1 right, 2 left)", [f"{base}/util/util1",
+                                                                                  f"{base}/util/util2"], size),
+                     plots.view("N1, N2, N caster, N", [f"{base}/N/N1", f"{base}/N/N2", f"{base}/N/Ncaster"], size),
+                     plots.view("V |Omega| (measured, predicted onsets), m/s^2", vomega, size)),
+        rrb.Vertical(rrb.TextDocumentView(name="ramp", origin=f"{base}/info"),
+                     event_log("onsets: observed and predicted", base, [f"{base}/events", f"{base}/predictions"]),
+                     scene_view("3D", world, f"{world}/{ramp.row.get('engine', 'mujoco')}/robot", camera)),
+        column_shares=[3, 2], name=ramp.title)
+
+
+def boundary_blueprint(ramps: list[Ramp]):
+    """An overview (the table of ramps, every ramp's onsets, the first ramp in 3D), then a tab per ramp."""
+    import rerun.blueprint as rrb
+
+    first = ramps[0]
+    overview_logs, rows = [], set()
+    for r in ramps:
+        overview_logs.append(f"/ramps/{r.name}/events")
+        if r.index not in rows:  # the predictions are the row's, the same for each of its engines
+            rows.add(r.index)
+            overview_logs.append(f"/ramps/{r.name}/predictions")
+    world = f"/ramps/{first.name}/world"
+    s = first.series
+    camera = eye({c: s[c].to_numpy(float) for c in ("x_m", "y_m", "psi_rad")}, first.params)
+    overview = rrb.Horizontal(
+        rrb.Vertical(rrb.TextDocumentView(name="ramps", origin="/ramps/overview"),
+                     scene_view(f"3D: {first.title} (each ramp's tab has its own)", world,
+                                f"{world}/{first.row.get('engine', 'mujoco')}/robot", camera), row_shares=[1, 1]),
+        event_log("onsets, all ramps (predictions once per ramp)", "/ramps", overview_logs), column_shares=[3, 2],
+        name="overview")
+    tabs = [overview] + [_ramp_tab(r) for r in ramps]
+    return rrb.Blueprint(stable_ids(rrb.Tabs(*tabs, active_tab=0), "boundary-map"), collapse_panels=True)

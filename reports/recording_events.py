@@ -1,0 +1,96 @@
+"""The events of the recordings: each model's events as a text log on the one timeline (``WARN``
+for the onsets), one entry per change of state. Part of `reports.recording`.
+
+A state is per model, event family and wheel: sliding (``sliding_onset`` / ``sliding_end``), in
+contact (``touchdown`` / ``liftoff``), saturated (``saturation``, until the wheel stops sliding),
+the analytic wheel mode (``wheel_mode``: the mode after the arrow), eq. 8's slip (``slip_onset``)
+and the line (``line_lost``). An event that does not change its state is a repeat and is left out
+of the log (the run's summary still has it); an event of no known family is always kept.
+"""
+
+from __future__ import annotations
+
+import math
+
+from reports.recording_style import WARN_KINDS, times
+from robot.results import Event
+
+# kind -> (state family, the state the event sets)
+_STATE = {
+    "sliding_onset": ("sliding", True), "sliding_end": ("sliding", False),
+    "liftoff": ("lifted", True), "touchdown": ("lifted", False),
+    "saturation": ("saturated", True),
+    "slip_onset": ("slip", True), "line_lost": ("line_lost", True),
+}
+LOG_TIME_RESOLUTION_S = 1e-3  # the log's time column: event times rounded to this, the text has the exact one
+
+
+def event_level(kind: str) -> str:
+    return "WARN" if kind in WARN_KINDS else "INFO"
+
+
+def _wheel(e: Event):
+    w = e.data.get("wheel") if isinstance(e.data, dict) else None
+    if w is None and e.detail:
+        for k in (1, 2):
+            if f"wheel {k}" in e.detail:
+                return k
+    return w
+
+
+def state_changes(events: list[Event]) -> list[Event]:
+    """`events` in time order without the repeats (events that set a state already set)."""
+    state: dict = {}
+    out = []
+    seen = set()
+    for e in sorted(events, key=lambda e: e.t_s):
+        ident = (round(e.t_s, 9), e.kind, e.detail)
+        if ident in seen:  # the very same event twice
+            continue
+        seen.add(ident)
+        wheel = _wheel(e)
+        if e.kind == "wheel_mode":
+            key, value = ("mode", wheel), e.detail.split("->")[-1].strip()
+        elif e.kind in _STATE:
+            family, value = _STATE[e.kind]
+            key = (family, wheel)
+        else:
+            out.append(e)
+            continue
+        if state.get(key) == value:
+            continue
+        state[key] = value
+        if e.kind == "sliding_end":  # a wheel that stopped sliding can saturate again
+            state.pop(("saturated", wheel), None)
+        out.append(e)
+    return out
+
+
+def log_time(t_s: float) -> float:
+    """`t_s` rounded for a log's time column, whose width holds about "+3.528s" (rerun writes
+    milliseconds unless the time is a whole tenth): to `LOG_TIME_RESOLUTION_S`, and to 0.1 s from
+    10 s on ("+10.3s")."""
+    step = LOG_TIME_RESOLUTION_S * (100 if abs(t_s) >= 10 else 1)
+    return round(t_s / step) * step
+
+
+def with_exact_time(text: str, t_s: float) -> str:
+    """`text`, with the exact time if the log's time column shows it rounded."""
+    return text if math.isclose(log_time(t_s), t_s, abs_tol=1e-9) else f"{text} (t = {t_s:.6g} s)"
+
+
+def _text(e: Event, prefix: str) -> str:
+    return with_exact_time(f"{prefix}{e.kind}: {e.detail}" if e.detail else f"{prefix}{e.kind}", e.t_s)
+
+
+def log_events(rec, entity: str, events: list[Event], prefix: str) -> int:
+    """A text log entry per state change of `events` at its time (`log_time`: rounded so that the
+    time column stays readable, the exact time in the text); returns the number logged."""
+    import rerun as rr
+
+    events = state_changes(events)
+    if not events:
+        return 0
+    rec.send_columns(entity, indexes=times([log_time(e.t_s) for e in events]), columns=rr.TextLog.columns(
+        text=[_text(e, prefix) for e in events], level=[event_level(e.kind) for e in events]))
+    return len(events)

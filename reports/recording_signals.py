@@ -1,0 +1,103 @@
+"""The time series of the recordings (``Scalars`` on the one timeline, every row of a run): each
+model's signals under ``/<model>/...``, eq. (5) and 5-ext on MuJoCo's state under
+``/eq5_on_mujoco_state/...``, and the y range and legend corner a plot of some of them should
+have. Part of `reports.recording`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from reports.recording_style import EQ5_SIGNALS, EQ5_STYLES, SIGNALS, VOMEGA_ENTITY, scalars, style
+from robot.results import RunResult
+
+EQ5_ROOT = "/eq5_on_mujoco_state"
+ROBUST_QUANTILE = 0.005  # a plot's range leaves out this share of its points at each end (contact spikes)
+
+
+def log_model_signals(rec, model: str, res: RunResult, i: int) -> None:
+    color, width = style(model, i)
+    cols, t = res.columns, res.t
+    for entity, column, label, _unit in SIGNALS:
+        if column in cols:
+            w = 1.25 if "printed" in entity else width
+            scalars(rec, f"/{model}/{entity}", t, cols[column], f"{model} {label}", color, w)
+    if "V_m_s" in cols and "Omega_rad_s" in cols:
+        scalars(rec, f"/{model}/{VOMEGA_ENTITY}", t, np.asarray(cols["V_m_s"]) * np.abs(cols["Omega_rad_s"]),
+                f"{model} V|Omega|", color, width)
+
+
+def log_eq5(rec, eq5: pd.DataFrame) -> None:
+    t = eq5["t_s"].to_numpy(dtype=float)
+    for entity, column, label, kind in EQ5_SIGNALS:
+        color, width = EQ5_STYLES[kind]
+        scalars(rec, f"{EQ5_ROOT}/{entity}", t, eq5[column].to_numpy(dtype=float), label, color, width)
+
+
+def signal_data(results: dict[str, RunResult], eq5: pd.DataFrame | None) -> dict[str, tuple]:
+    """Entity path -> (t, values, series name) of everything `log_model_signals` and `log_eq5` write."""
+    out = {}
+    for model, res in results.items():
+        for entity, column, label, _unit in SIGNALS:
+            if column in res.columns:
+                out[f"/{model}/{entity}"] = (res.t, np.asarray(res[column], dtype=float), f"{model} {label}")
+        if "V_m_s" in res.columns and "Omega_rad_s" in res.columns:
+            out[f"/{model}/{VOMEGA_ENTITY}"] = (res.t, np.asarray(res["V_m_s"]) * np.abs(res["Omega_rad_s"]),
+                                                f"{model} V|Omega|")
+    if eq5 is not None:
+        for entity, column, label, _kind in EQ5_SIGNALS:
+            out[f"{EQ5_ROOT}/{entity}"] = (eq5["t_s"].to_numpy(float), eq5[column].to_numpy(float), label)
+    return out
+
+
+LEGEND_ROW_PT = 23.5  # height of a legend row in rerun 0.41's plots, points
+LEGEND_CHAR_PT = 7.0  # width of a legend character, points
+CORNERS = ("RightTop", "LeftTop", "RightBottom", "LeftBottom")
+
+
+def _corner_share(t, v, box, corner: str) -> float:
+    """Share of the points under a legend of relative size `box` (width, height) in `corner`."""
+    lo, hi, t0, t1, wf, hf = box
+    left, top = corner.startswith("Left"), corner.endswith("Top")
+    in_t = t <= t0 + wf * (t1 - t0) if left else t >= t1 - wf * (t1 - t0)
+    in_v = v >= hi - hf * (hi - lo) if top else v <= lo + hf * (hi - lo)
+    return float(np.mean(in_t & in_v)) if len(t) else 0.0
+
+
+def _robust_limits(v: np.ndarray) -> tuple[float, float]:
+    """All but the `ROBUST_QUANTILE` extremes at each end, at least 2 % of the values' size wide
+    (a constant force is drawn flat, not its last digits), with 8 % of margin."""
+    lo, hi = (float(x) for x in np.quantile(v, [ROBUST_QUANTILE, 1 - ROBUST_QUANTILE]))
+    span = max(hi - lo, 0.02 * float(np.median(np.abs(v))), 1e-6)
+    mid = (lo + hi) / 2
+    lo, hi = min(lo, mid - span / 2), max(hi, mid + span / 2)
+    return lo - 0.08 * span, hi + 0.08 * span
+
+
+def plot_range(series: list[tuple], size: tuple[float, float] = (800.0, 250.0)):
+    """A y range for a plot of `series` ((t, values, name) triples) of about `size` points (width,
+    height of the plot area) and the corner for its legend: ``((lo, hi), corner)``, None if
+    nothing is finite.
+
+    The range holds all but the `ROBUST_QUANTILE` extremes at each end (a brief contact spike runs
+    off the plot instead of flattening the signal). The legend goes to a corner without data; if
+    there is none, the range grows so that a band above (or below) the data holds it."""
+    t = np.concatenate([np.asarray(s[0], float) for s in series]) if series else np.zeros(0)
+    v = np.concatenate([np.asarray(s[1], float) for s in series]) if series else np.zeros(0)
+    ok = np.isfinite(t) & np.isfinite(v)
+    t, v = t[ok], v[ok]
+    if len(v) == 0:
+        return None
+    lo, hi = _robust_limits(v)
+    t0, t1 = float(t.min()), float(t.max())
+    longest = max(len(str(s[2])) for s in series)
+    wf = min(0.9, (LEGEND_CHAR_PT * longest + 40.0) / max(size[0], 1.0))
+    hf = min(0.6, (LEGEND_ROW_PT * len(series) + 14.0) / max(size[1], 1.0))
+    shares = [_corner_share(t, v, (lo, hi, t0, t1, wf, hf), c) for c in CORNERS]
+    if min(shares) <= 0.001:
+        return (lo, hi), CORNERS[int(np.argmin(shares))]
+    # no free corner: the data keep (1 - hf) of the height, the legend the band above or below
+    above = shares[0] + shares[1] <= shares[2] + shares[3]
+    grow = (hi - lo) * hf / (1 - hf)
+    return ((lo, hi + grow), "RightTop") if above else ((lo - grow, hi), "RightBottom")
