@@ -71,6 +71,15 @@ def _jobs(sp, help_text: str) -> None:
     sp.add_argument("--jobs", type=positive_int, metavar="N", help=help_text)
 
 
+def _pool_args(sp, what: str) -> None:
+    """--jobs, --executor, --scheduler: where the independent points of a command run."""
+    _jobs(sp, f"parallel processes for the {what} (default: all cores)")
+    sp.add_argument("--executor", choices=("local", "dask"), default="local",
+                    help=f"where {what} run: local processes or a Dask cluster (default: local)")
+    sp.add_argument("--scheduler", metavar="ADDRESS",
+                    help="Dask scheduler address, with --executor dask (default: none)")
+
+
 def _add_params(sub) -> None:
     sp = sub.add_parser("params", help="print every parameter with value and unit",
                         description="Print every parameter with its value and unit, and the derived quantities.")
@@ -105,11 +114,7 @@ def _add_study(sub) -> None:
     sp.add_argument("--quick", action="store_true", help="reduced sweeps, what CI runs (default: full sweeps)")
     sp.add_argument("--out", default="runs/latest", metavar="DIR",
                     help="study folder (replaced as a whole; must be new, empty or a study folder)")
-    _jobs(sp, "parallel processes for the sweeps (default: all cores)")
-    sp.add_argument("--executor", choices=("local", "dask"), default="local",
-                    help="where sweep points run: local processes or a Dask cluster")
-    sp.add_argument("--scheduler", metavar="ADDRESS",
-                    help="Dask scheduler address, with --executor dask (default: none)")
+    _pool_args(sp, "sweep points")
     sp.set_defaults(fn="cmd_study")
 
 
@@ -123,11 +128,7 @@ def _add_map(sub) -> None:
                          "docs/map.md)")
     sp.add_argument("--out", default="runs/map", metavar="DIR",
                     help="map folder; an existing one is resumed (default: runs/map)")
-    _jobs(sp, "parallel processes (default: all cores)")
-    sp.add_argument("--executor", choices=("local", "dask"), default="local",
-                    help="where points run: local processes or a Dask cluster (default: local)")
-    sp.add_argument("--scheduler", metavar="ADDRESS",
-                    help="Dask scheduler address, with --executor dask (default: none)")
+    _pool_args(sp, "map points")
     sp.set_defaults(fn="cmd_map")
 
 

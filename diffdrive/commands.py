@@ -128,11 +128,15 @@ def default_jobs() -> int:
     return os.cpu_count() or 1
 
 
-def cmd_study(args) -> None:
+def _check_pool(args) -> None:
     if args.executor == "dask" and not args.scheduler:
         raise UserError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
     if args.scheduler and args.executor != "dask":
         raise UserError("--scheduler applies only with --executor dask")
+
+
+def cmd_study(args) -> None:
+    _check_pool(args)
     from robot.results import check_output_dir
 
     note(check_output_dir(args.out, "study"))
@@ -146,10 +150,7 @@ def cmd_study(args) -> None:
 
 
 def cmd_map(args) -> None:
-    if args.executor == "dask" and not args.scheduler:
-        raise UserError("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
-    if args.scheduler and args.executor != "dask":
-        raise UserError("--scheduler applies only with --executor dask")
+    _check_pool(args)
     from compare.validity_map import run_map
     from reports import map_report
 

@@ -13,7 +13,7 @@ from drake_model.simulation import CONTACT_FIELDS, Simulation, quat_to_rpy
 from robot import sensor
 from robot.params import Params
 from robot.path import Path
-from robot.results import SHARED_COLUMNS, Event
+from robot.results import SHARED_COLUMNS
 
 # extra columns (beyond SHARED_COLUMNS), the same names, units and signs as MuJoCo's (its event
 # states lifted1/2, slip1/2 are left to the shared onset detector); listed in docs/drake_model.md
@@ -73,24 +73,17 @@ def columns(p: Params, sim: Simulation, path: Path, raw: np.ndarray, readings, c
     wheels = [_wheel(p, cont, k, side, R, pA, w_end, vA_end, phidot_end, c, sn)
               for k, side in ((0, -1.0), (1, 1.0))]
     cols["N1_N"], cols["N2_N"] = wheels[0]["N"], wheels[1]["N"]
-    if closed_loop:
-        Delta = np.array([r[0] for r in readings])
-        sx = np.array([r[1] for r in readings])
-        sy = np.array([r[2] for r in readings])
-        lost = np.array([r[3] for r in readings])
-    else:
-        rd = sensor.read(p, path, pA[:, 0], pA[:, 1], psi)
-        Delta, sx, sy, lost = rd.Delta, rd.sensor_x, rd.sensor_y, rd.lost
-    cols["Delta_m"] = np.asarray(Delta, float)
+    Delta, sx, sy, lost = sensor.logged_readings(p, path, readings if closed_loop else None,
+                                                 pA[:, 0], pA[:, 1], psi)
+    cols["Delta_m"] = Delta
     a1 = _c1_columns(cols, p, sim, R, x1, vA, w, vA_end, w_end, wheels)
-    cols["sensor_x_m"], cols["sensor_y_m"] = np.asarray(sx, float), np.asarray(sy, float)
+    cols["sensor_x_m"], cols["sensor_y_m"] = sx, sy
     assert all(c_ in cols for c_ in SHARED_COLUMNS)
 
     _extra(cols, cont, wheels, roll, pitch, pA, a1, c, sn, mroll)
-    lost = np.asarray(lost, bool)
     cols["line_lost"] = lost.astype(float)
     assert all(c_ in cols for c_ in EXTRA_COLUMNS)
-    return cols, _line_lost_events(p, t, lost)
+    return cols, sensor.line_lost_events(p, t, lost)
 
 
 def _horizontal(vec, c, sn):
@@ -149,9 +142,3 @@ def _extra(cols: dict, cont, wheels, roll, pitch, pA, a1, c, sn, mroll) -> None:
     cols["ay_C1_m_s2"] = -a1[:, 0] * sn + a1[:, 1] * c
     cols["Mroll1_Nm"], cols["Mroll2_Nm"] = mroll[:, 0], mroll[:, 1]
     cols["ncontact1"], cols["ncontact2"] = cont[:, 0, 0], cont[:, 1, 0]
-
-
-def _line_lost_events(p: Params, t: np.ndarray, lost: np.ndarray) -> list[Event]:
-    """A `line_lost` event where the sensor starts to see no line."""
-    return [Event(float(t[j]), "line_lost", f"|Delta_raw| > sensor half-width {p.sensor_halfwidth:g} m")
-            for j in np.flatnonzero(lost & ~np.concatenate(([False], lost[:-1])))]

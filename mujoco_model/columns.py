@@ -13,7 +13,7 @@ from mujoco_model.simulation import Simulation, quat_to_rpy
 from robot import sensor
 from robot.params import Params
 from robot.path import Path
-from robot.results import SHARED_COLUMNS, Event
+from robot.results import SHARED_COLUMNS
 
 # extra columns (beyond SHARED_COLUMNS) and their units, also listed in docs/mujoco_model.md
 EXTRA_COLUMNS = (
@@ -46,15 +46,9 @@ def columns(p: Params, sim: Simulation, path: Path, raw: np.ndarray, readings, c
     N = [w["N"] for w in wheels]
     Fy = [w["Fy"] for w in wheels]
     cols["N1_N"], cols["N2_N"] = N
-    if closed_loop:
-        Delta = np.array([r[0] for r in readings])
-        sx = np.array([r[1] for r in readings])
-        sy = np.array([r[2] for r in readings])
-        lost = np.array([r[3] for r in readings])
-    else:
-        rd = sensor.read(p, path, qpos[:, 0], qpos[:, 1], psi)
-        Delta, sx, sy, lost = rd.Delta, rd.sensor_x, rd.sensor_y, rd.lost
-    cols["Delta_m"] = np.asarray(Delta, float)
+    Delta, sx, sy, lost = sensor.logged_readings(p, path, readings if closed_loop else None,
+                                                 qpos[:, 0], qpos[:, 1], psi)
+    cols["Delta_m"] = Delta
     v1 = sd[:, sim.ix.c1_vel]
     a1 = sd[:, sim.ix.c1_acc]
     speed = np.hypot(v1[:, 0], v1[:, 1])
@@ -63,13 +57,12 @@ def columns(p: Params, sim: Simulation, path: Path, raw: np.ndarray, readings, c
     cols["curvature_1_m"] = np.where(speed > 1e-3, kappa, np.nan)  # undefined at rest
     with np.errstate(divide="ignore", invalid="ignore"):
         cols["slip_margin_eq8"] = np.abs(Fy[0] + Fy[1]) / (p.f * (N[0] + N[1]))
-    cols["sensor_x_m"], cols["sensor_y_m"] = np.asarray(sx, float), np.asarray(sy, float)
+    cols["sensor_x_m"], cols["sensor_y_m"] = sx, sy
     assert all(c_ in cols for c_ in SHARED_COLUMNS)
 
     _extra(cols, sim, sd, wheels, qpos, roll, pitch, a1, c, sn, mroll)
-    lost = np.asarray(lost, bool)
     cols["line_lost"] = lost.astype(float)
-    return cols, _line_lost_events(p, t, lost)
+    return cols, sensor.line_lost_events(p, t, lost)
 
 
 def _motion(sim: Simulation, t, qpos, qvel, act, ctrl, psi, c, sn) -> dict[str, np.ndarray]:
@@ -128,9 +121,3 @@ def _extra(cols: dict, sim: Simulation, sd, wheels, qpos, roll, pitch, a1, c, sn
     cols["ay_C1_m_s2"] = -a1[:, 0] * sn + a1[:, 1] * c
     # rolling-resistance torque on each wheel as applied (N m)
     cols["Mroll1_Nm"], cols["Mroll2_Nm"] = mroll[:, 0], mroll[:, 1]
-
-
-def _line_lost_events(p: Params, t: np.ndarray, lost: np.ndarray) -> list[Event]:
-    """A `line_lost` event where the sensor starts to see no line."""
-    return [Event(float(t[i]), "line_lost", f"|Delta_raw| > sensor half-width {p.sensor_halfwidth:g} m")
-            for i in np.flatnonzero(lost & ~np.concatenate(([False], lost[:-1])))]

@@ -18,6 +18,7 @@ from numba import float64, njit, types
 from robot.arrays import float_arrays
 from robot.params import Params
 from robot.path import TABLES, Path, bar_offset_kernel
+from robot.results import Event
 
 
 @dataclass(frozen=True)
@@ -101,3 +102,21 @@ _SCALAR_TYPES = (float, int, np.floating, np.integer)
 
 def _is_scalar(v) -> bool:
     return isinstance(v, _SCALAR_TYPES) or (isinstance(v, np.ndarray) and v.ndim == 0)
+
+
+def logged_readings(p: Params, path: Path, readings, x, y, psi) -> tuple[np.ndarray, ...]:
+    """(Delta, sensor x, sensor y, lost) per logged row of an engine's run: the closed loop's own
+    readings (`readings`, one (Delta, x, y, lost) tuple per row), or, for an open-loop run
+    (`readings` None), the sensor read now from the logged poses of A."""
+    if readings is not None:
+        Delta, sx, sy, lost = (np.array([r[i] for r in readings]) for i in range(4))
+    else:
+        rd = read(p, path, x, y, psi)
+        Delta, sx, sy, lost = rd.Delta, rd.sensor_x, rd.sensor_y, rd.lost
+    return np.asarray(Delta, float), np.asarray(sx, float), np.asarray(sy, float), np.asarray(lost, bool)
+
+
+def line_lost_events(p: Params, t: np.ndarray, lost: np.ndarray) -> list[Event]:
+    """A `line_lost` event where the sensor starts to see no line."""
+    return [Event(float(t[i]), "line_lost", f"|Delta_raw| > sensor half-width {p.sensor_halfwidth:g} m")
+            for i in np.flatnonzero(lost & ~np.concatenate(([False], lost[:-1])))]
