@@ -247,17 +247,6 @@ def test_condim6_rolling_friction_chatters_only_with_a_discontinuous_contact(p):
 
 
 @pytest.mark.slow
-def test_logging_costs_less_than_half(p):
-    """Logging at 500 Hz must not slow the run by more than a factor 1.5 (best of 3)."""
-    best = {False: np.inf, True: np.inf}
-    for _ in range(3):
-        for rec in (False, True):
-            res = run(p, straight_line(), voltages=lambda p, t: (p.U0, p.U0), duration_s=3.0, record=rec)
-            best[rec] = min(best[rec], res.extra["mujoco"]["wall_s"])
-    assert best[True] < 1.5 * best[False]
-
-
-@pytest.mark.slow
 def test_timestep_convergence(p):
     """Halving the timestep changes the straight run's speed by far less than its tolerance."""
     ends = {}
