@@ -88,7 +88,8 @@ def figures(ctx: Context) -> dict:
 def sections(ctx: Context) -> list:
     secs = [S.sec_summary(ctx), S.sec_headline(ctx, headline(ctx.v)), S.sec_eq3(ctx), S.sec_eq5(ctx),
             S.sec_eq8(ctx), S.sec_eq13(ctx), S.sec_figs35(ctx), S.sec_other_verdicts(ctx), I.sec_errata(ctx),
-            I.sec_tolerances(ctx), I.sec_settings(ctx), I.sec_inputs(ctx), I.sec_versions(ctx)]
+            I.sec_tolerances(ctx), I.sec_assumptions(ctx), I.sec_settings(ctx), I.sec_inputs(ctx),
+            I.sec_versions(ctx)]
     return [s for s in secs if s is not None]
 
 

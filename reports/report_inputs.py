@@ -57,6 +57,23 @@ def sec_tolerances(ctx) -> Section:
     return s
 
 
+def sec_assumptions(ctx) -> Section:
+    s = Section("assumptions", "What the extended criteria share with the engines")
+    rows = pd.DataFrame(ctx.summary.get("assumptions", []))
+    if rows.empty:
+        s.p("The study recorded no assumption table.")
+        return s
+    s.p("Each assumption of 5-ext, 13-ext and the determinate turn limit; whether the paper's robot has it; whether "
+        "both engines share it (then their agreement cannot confirm it); and the verdict's value with the "
+        "assumption as used and dropped, computed on the study's runs.")
+    cols = ["assumption", "what", "physical_robot_has_it", "both_engines_share_it", "verdict", "value_as_used",
+            "value_dropped", "moves_by"]
+    s.add(Table(rows[[c for c in cols if c in rows.columns]],
+                headers={"physical_robot_has_it": "the paper's robot", "both_engines_share_it": "both engines",
+                         "value_as_used": "as used", "value_dropped": "dropped", "moves_by": "moves by"}))
+    return s
+
+
 def sec_settings(ctx) -> Section:
     s = Section("settings", "Settings")
     if ctx.summary.get("onset_settings"):

@@ -157,6 +157,19 @@ def test_two_engines_confirm_the_onset_verdicts(study):
     assert all(v["confirmed"] for v in both), [v for v in both if not v["confirmed"]]
 
 
+def test_paper_eq5_and_eq13_verdicts_pinned(study):
+    """The paper's eq. (5) fails on the scenario runs by a factor it cannot hide (its rms error is
+    1.3 to 1.4 % of Ns, about 100 times the measured resolution: the longitudinal load transfer it
+    leaves out), in both engines; eq. (13)'s lift-off is at most 1 % early and 5 % late against the
+    detected and the extrapolated lift-off (quick study: 0.999 to 1.017). A regression that moves
+    either past that fails here."""
+    _, summary = study
+    rms = [v for v in _verdicts(summary, "5") if v["metric"] == "N_rms_over_Ns"]
+    assert rms and all(0.01 < v["value"] < 0.02 and not v["passed"] for v in rms), rms
+    lift = [v for v in _verdicts(summary, "13") if v["metric"].startswith("onset_ratio")]
+    assert lift and all(0.99 < v["value"] < 1.05 for v in lift), lift
+
+
 def test_first_saturation_is_the_solvers_choice(study):
     """Where the first wheel reaches its friction circle depends on how the contact solver splits
     the lateral force, which rigid-body mechanics leaves open: on the same ramp (h = r, f = 0.7,
