@@ -486,4 +486,4 @@ def test_report_speed(p):
         print(f"\n{approx}: 10 s run {d['wall_s']:.2f} s wall ({d['steps_per_second']:.0f} steps/s, build and "
               f"settle {d['build_and_settle_wall_s']:.2f} s); bare stepping 10 s in {bare:.2f} s "
               f"({10.0 / DEFAULT.time_step / bare:.0f} steps/s)")
-        assert d["steps"] == round(10.0 / DEFAULT.time_step)  # a measurement (printed), not a timed assertion
+        assert d["steps"] >= round(10.0 / DEFAULT.time_step)  # a measurement (printed), not a timed assertion

@@ -59,7 +59,7 @@ def test_sections_in_order(study):
     page = (out / "report.html").read_text()
     ids = re.findall(r'<section id="([^"]+)"', page)
     assert ids == ["summary", "headline", "eq3", "eq5", "eq8", "eq13", "figs35", "errata", "tolerances",
-                   "settings", "inputs", "versions"]
+                   "assumptions", "settings", "inputs", "versions"]
     toc = page.split('<nav class="toc"', 1)[1].split("</nav>", 1)[0]
     assert re.findall(r'href="#([^"]+)"', toc) == ids
     settings = _section(page, "settings")
