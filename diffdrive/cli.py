@@ -195,6 +195,9 @@ _FORK_HOOK = []  # register the child's SIGTERM reset once per process
 
 
 def main(argv: list[str] | None = None) -> int:
+    from diffdrive import interrupts
+
+    interrupts.install()
     try:
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
     except ValueError:  # not the main thread: leave signals alone

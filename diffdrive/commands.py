@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from diffdrive import checks
+from diffdrive import checks, interrupts
 from diffdrive.progress import Progress
 from robot.errors import UserError
 from robot.params import Params, parse_assignment
@@ -50,6 +50,7 @@ def run_model(p: Params, scenario_name: str, model: str, duration_s: float | Non
     if model == "analytic":
         from analytic.reference import simulate
 
+        interrupts.check()
         return _with_progress(simulate, p, scenario, duration_s, progress=progress)
     if model not in MODELS:
         raise UserError(f"unknown model {model!r}; known: {', '.join(MODELS)}")
@@ -60,6 +61,7 @@ def run_model(p: Params, scenario_name: str, model: str, duration_s: float | Non
             from drake_model.run import run_scenario
     except ImportError as exc:
         raise UserError(f"the {'MuJoCo' if model == 'mujoco' else 'Drake'} model is not available: {exc}") from None
+    interrupts.check()  # a Ctrl-C during the imports above may have been swallowed by numba's compiler
     return _with_progress(run_scenario, p, scenario, duration_s, progress=progress)
 
 
