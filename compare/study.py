@@ -119,8 +119,7 @@ def _summarise(p: Params, mode: str, by: dict, delta_rows: list, ramps: list, va
         "paths": {s: get(s).path.describe() for s in SCENARIO_MODELS},
         "tolerances": tolerances,
         "assumptions": assumptions.table(p, by.get(("step-steer", "mujoco")), next(
-            (pt_params for pt_params in (r and {"h": r["h_m"], "f": r["f"], "a": r["a_m"]}
-                                         for r in boundary_rows if r["family"] == "liftoff")), None)),
+            ({"h": r["h_m"], "f": r["f"], "a": r["a_m"]} for r in boundary_rows if r["family"] == "liftoff"), None)),
         "failures": failures,
         "params": p.to_dict(),
         "mujoco_settings": next((r.extra.get("mujoco_settings") for (s, mdl), r in by.items() if mdl == "mujoco"),
