@@ -138,6 +138,9 @@ def _add_others(sub) -> None:
     sp.add_argument("dir", metavar="DIR", help="a study folder (diffdrive study --out DIR)")
     sp.add_argument("--readme", metavar="README.md",
                     help="also refresh this README's generated verdict block (default: none)")
+    sp.add_argument("--map", metavar="MAPDIR",
+                    help="a `diffdrive map` folder whose validity map the report shows (default: the map folder "
+                         "beside DIR, if there is one)")
     sp.set_defaults(fn="cmd_report")
 
     sp = sub.add_parser("bench", help="measure speed ratios (prints a table; not a test)",

@@ -166,13 +166,19 @@ def cmd_map(args) -> None:
           file=sys.stderr)
 
 
+def _beside_map(study: Path) -> Path | None:
+    """The `diffdrive map` folder beside a study folder (runs/map beside runs/latest), if it has a table."""
+    candidate = Path(study).parent / "map"
+    return candidate if (candidate / "table" / "map.parquet").exists() else None
+
+
 def publish(study_dir: Path) -> None:
     """The recordings and the report of a finished study folder (its data are already safe on disk)."""
     from reports.recording import record_study
     from reports.report import build_report
 
     record_study(study_dir)
-    out = build_report(study_dir)
+    out = build_report(study_dir, map_dir=_beside_map(study_dir))
     print(f"report: {out['html']}, recordings: {study_dir / 'recordings'}", file=sys.stderr)
 
 
@@ -185,8 +191,12 @@ def cmd_report(args) -> None:
     study = checks.check_study_folder(args.dir)
     readme = checks.check_readme(args.readme, README_BEGIN, README_END) if args.readme is not None else None
     files = [readme, readme.parent / "docs" / "figures" / "fig6_boundaries.png"] if readme is not None else []
+    map_dir = Path(args.map) if args.map else _beside_map(study)
+    if args.map and not (map_dir / "table" / "map.parquet").exists():
+        raise UserError(f"--map {args.map}: not a map folder (no table/map.parquet); run `diffdrive map --out "
+                        f"{args.map}` first")
     with checks.preserved(study, files, STUDY_INPUTS):  # the report and the README block, or neither
-        out = build_report(study, readme=readme)
+        out = build_report(study, readme=readme, map_dir=map_dir)
     print(f"wrote {out['md']} and {out['html']}" + (f", {readme}" if readme is not None else ""))
 
 

@@ -78,8 +78,9 @@ def _heat(ax, g: pd.DataFrame, col: str, tol: str, kind: str, title: str) -> Non
     ax.set_title(title, fontsize=9)
 
 
-def summary(map_dir: Path) -> str:
-    """A few sentences computed from the table: where each formula holds, and how the engines agree."""
+def summary(map_dir: Path, write: bool = True) -> str:
+    """A few sentences computed from the table: where each formula holds, and how the engines agree
+    (also written to ``table/map_summary.md`` if `write`)."""
     df = read(map_dir)
     ok = df[df["error"].isna()]
     m = ok[ok["engine"] == "mujoco"]
@@ -113,5 +114,6 @@ def summary(map_dir: Path) -> str:
             lines.append(f"* The two engines' sliding onsets, on the {len(pair)} points both ran: up to "
                          f"{100 * d.max():.2f} % apart (median {100 * d.median():.2f} %).")
     text = "\n".join(lines) + "\n"
-    (Path(map_dir) / "table" / "map_summary.md").write_text(text)
+    if write:
+        (Path(map_dir) / "table" / "map_summary.md").write_text(text)
     return text

@@ -28,6 +28,7 @@ from reports import report_figures as F
 from reports import report_inputs as I
 from reports import report_sections as S
 from reports.report_fig6 import ENGINE_STYLE, engines, fig_boundaries, readme_png
+from reports.report_map import sec_map
 from reports.report_tables import METRICS, Table, markdown_table
 from reports.report_text import EQ_ORDER, verdict_engines
 from robot.errors import UserError
@@ -123,11 +124,17 @@ def render(ctx: Context, secs: list) -> tuple[str, str]:
     return re.sub(r"\n{3,}", "\n\n", md).strip() + "\n", page
 
 
-def build_report(study: Path, readme: Path | None = None) -> dict:
-    """Write report.md, report.html (and figures/) into `study`; optionally refresh README's block."""
+def build_report(study: Path, readme: Path | None = None, map_dir: Path | None = None) -> dict:
+    """Write report.md, report.html (and figures/) into `study`; optionally refresh README's block;
+    with `map_dir` (a `diffdrive map` folder) a section on the validity map."""
     ctx = load(Path(study))
     ctx.figs = figures(ctx)
-    md, page = render(ctx, sections(ctx))
+    secs = sections(ctx)
+    extra = sec_map(ctx.study, map_dir)
+    if extra is not None:
+        at = next((i for i, sec in enumerate(secs) if sec.id == "errata"), len(secs))
+        secs.insert(at, extra)  # after the equations, before the errata
+    md, page = render(ctx, secs)
     out_md, out_html = ctx.study / "report.md", ctx.study / "report.html"
     out_md.write_text(md)
     out_html.write_text(page)

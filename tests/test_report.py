@@ -235,3 +235,29 @@ def test_layout_check_catches_a_wide_table(study, tmp_path):
     assert found["page_width"] > VIEWPORT_PX
     assert layout(good, tmp_path)["overflowing"] == []
     assert [e["why"] for e in layout(spilt, tmp_path)["overflowing"]] == ["content wider than its box"]
+
+
+def test_report_shows_a_validity_map(study, tmp_path):
+    """With a map folder (beside the study, or given), the report has its section: the computed
+    summary of the map's table and its R = 1 m figures, copied into the study's figures."""
+    import shutil
+
+    import pandas as pd
+
+    out, _ = study
+    copy = tmp_path / "latest"
+    shutil.copytree(out, copy)
+    table = tmp_path / "map" / "table"
+    table.mkdir(parents=True)
+    rows = [{"h_m": h, "a_m": a, "f": 0.7, "radius_m": 1.0, "engine": "mujoco", "eq8_onset_ratio": 1.0 + a * 10,
+             "limit_onset_ratio": 1.0, "onset_tolerance": 0.02, "eq5_inner_err_over_Ns": 0.01,
+             "eq5_tolerance_over_Ns": 0.003, "sliding_onset_VOmega_m_s2": 2.0, "error": None}
+            for h in (0.1, 0.5) for a in (0.0, 0.1)]
+    pd.DataFrame(rows).to_parquet(table / "map.parquet", index=False)
+    (table / "map_f0.7_R1.svg").write_text('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10"></svg>')
+    build_report(copy, map_dir=tmp_path / "map")
+    md = (copy / "report.md").read_text()
+    assert "Validity map: where the formulas hold" in md
+    assert "eq. (8) / sliding onset: holds within its measured tolerance on 2 of 4 points" in md
+    assert (copy / "figures" / "map_f0.7_R1.svg").exists()
+    assert not (table / "map_summary.md").exists()  # the report writes only into the study folder

@@ -1,0 +1,33 @@
+"""The validity map's section of the study report, when a map folder is given (``diffdrive report DIR
+--map MAPDIR``; ``diffdrive study`` uses the ``map`` folder beside the study folder if there is one):
+its computed summary and its figures for the turn radius R = 1 m (copied into the study's figures)."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+from reports import map_report
+from reports.report_figures import Figure
+from reports.report_sections import Section
+
+MAP_RADIUS_M = 1.0  # the map's figures the report shows: one per friction coefficient at this radius
+
+
+def sec_map(study: Path, map_dir: Path | None) -> Section | None:
+    if map_dir is None or not (Path(map_dir) / "table" / "map.parquet").exists():
+        return None
+    s = Section("map", "Validity map: where the formulas hold")
+    lines = [line[2:] for line in map_report.summary(map_dir, write=False).splitlines() if line.startswith("* ")]
+    s.p(f"From the map folder `{map_dir}` (`diffdrive map`, docs/map.md): a quasi-static ramp at every node of its "
+        "grid over the robot's parameters and the turn radius, judged as the study's ramps.")
+    s.items(lines)
+    for svg in sorted((Path(map_dir) / "table").glob(f"map_f*_R{MAP_RADIUS_M:g}.svg")):
+        target = Path(study) / "figures" / svg.name
+        target.parent.mkdir(exist_ok=True)
+        shutil.copyfile(svg, target)
+        f = svg.stem.split("_f", 1)[1].split("_R", 1)[0]
+        s.add(Figure(target, caption=f"f = {f}, R = {MAP_RADIUS_M:g} m: heat maps over (h, a) of eq. (8)'s and "
+                                     "the determinate limit's onset ratio and eq. (5)'s inner-wheel error (MuJoCo), "
+                                     "hatched where each holds within its measured tolerance."))
+    return s
