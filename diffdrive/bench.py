@@ -12,8 +12,12 @@ Entries (``run_bench``):
 2. ``batched_vs_reference``: `analytic.batched.simulate_batch` (256 parameter sets, delta and U0
    varied slightly) against `analytic.reference.simulate`, in s-curve runs per second, with their
    largest disagreement on the shared items;
-3. ``study_jobs2_vs_jobs1``: the study's sweep stage (quick sizes) with 2 processes against 1;
-4. ``study_quick`` / ``study_full``: ``diffdrive study [--quick] --jobs 2`` as a subprocess, wall
+3. ``drake_runner_vs_bare``: `drake_model.run.run_scenario` against Drake's own bare stepping of the
+   same plant (`bench_scale`);
+4. ``study_jobs2_vs_jobs1``: the study's sweep stage (quick sizes) with 2 processes against 1;
+5. ``map_jobs2_vs_jobs1``: the validity map's points per minute at 1 and 2 jobs and on a 2-worker
+   Dask LocalCluster, with the 2-process ceiling (`bench_scale`);
+6. ``study_quick`` / ``study_full``: ``diffdrive study [--quick] --jobs 2`` as a subprocess, wall
    time and peak memory (``--quick`` bench mode skips the full study).
 """
 
@@ -61,6 +65,13 @@ def format_table(entries: list[dict]) -> str:
                    f"({_fmt(f['reference_wall_s'])} s); "
                    f"max |dx| {_fmt(f['max_disagreement'].get('x_m'))} m, |dN| "
                    f"{_fmt(max(f['max_disagreement'].get('N1_N', 0), f['max_disagreement'].get('N2_N', 0)))} N")
+        elif e["name"] == "drake_runner_vs_bare":
+            src = f"runner {_fmt(f['runner_steps_per_s'])} steps/s vs bare {_fmt(f['bare_steps_per_s'])} steps/s"
+        elif e["name"] == "map_jobs2_vs_jobs1":
+            src = (f"{f['points']} map points: {_fmt(f['points_per_min_jobs1'])} /min (1 job), "
+                   f"{_fmt(f['points_per_min_jobs2'])} /min (2 jobs), {_fmt(f['points_per_min_dask2'])} /min "
+                   f"(2-worker LocalCluster); 2-process ceiling here: "
+                   f"{_fmt(f['workload_parallel_ceiling']['ceiling_speedup'])}x")
         elif e["name"] == "study_jobs2_vs_jobs1":
             src = (f"{f['points']} sweep points: {_fmt(f['jobs1_wall_s'])} s (1 job) vs "
                    f"{_fmt(f['jobs2_wall_s'])} s (2 jobs); 2-process ceiling here: "
@@ -84,6 +95,7 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> dict:
     Progress: a line per stage on stderr, and on a terminal each stage's repeats as they finish."""
     from diffdrive.bench_models import bench_batched, bench_mujoco
     from diffdrive.bench_parallel import bench_jobs
+    from diffdrive.bench_scale import bench_drake, bench_map
     from diffdrive.bench_study import bench_study
 
     started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
@@ -91,7 +103,9 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> dict:
     stages = [("MuJoCo runner vs bare mj_step", lambda pr: bench_mujoco(5 if quick else 9, pr)),
               ("batched vs reference integrator",
                lambda pr: bench_batched(3 if quick else 5, 2 if quick else 3, (0,) if quick else (0, 1, 2), pr)),
+              ("Drake runner vs bare stepping", lambda pr: bench_drake(3 if quick else 5, pr)),
               ("sweep stage, 2 jobs vs 1", lambda pr: bench_jobs(True, progress=pr)),
+              ("map throughput: jobs 1, jobs 2, LocalCluster", lambda pr: bench_map(pr)),
               ("diffdrive study --quick", lambda pr: bench_study(True))]
     if not quick:
         stages.append(("diffdrive study (full)", lambda pr: bench_study(False)))

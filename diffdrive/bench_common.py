@@ -4,12 +4,14 @@ behind it and how it was measured (`entry`)."""
 from __future__ import annotations
 
 BATCH_SIZE = 256
-TARGETS = {  # the issue's targets (ratio >= target, or time / memory <= target)
-    "mujoco_runner_vs_bare": 0.6,
-    "batched_vs_reference": 50.0,
+TARGETS = {  # the issues' targets (ratio >= target, or time / memory <= target); issue 15 raised
+    # the runner and batched targets and added Drake's runner and the full study with both engines
+    "mujoco_runner_vs_bare": 0.8,
+    "drake_runner_vs_bare": 0.8,
+    "batched_vs_reference": 100.0,
     "study_jobs2_vs_jobs1": 1.7,
     "study_quick_wall_s": 90.0,
-    "study_full_wall_s": 300.0,
+    "study_full_wall_s": 180.0,
     "study_peak_rss_mb": 2048.0,
 }
 

@@ -130,3 +130,18 @@ def test_stages_report_progress(monkeypatch, capsys):
     err = capsys.readouterr().err
     assert out["met"] and seen == [(2, 2)]
     assert "bench [1/3] fake stage ..." in err and "bench [1/3] fake stage: done in" in err
+
+
+def test_table_shows_the_engine_and_map_rows():
+    """The issue-15 rows print with their figures and targets (values here are made up)."""
+    from diffdrive.bench import format_table
+    from diffdrive.bench_common import TARGETS, entry
+
+    rows = [entry("drake_runner_vs_bare", 0.4, "ratio of steps/s", TARGETS["drake_runner_vs_bare"], "higher",
+                  {"runner_steps_per_s": 4000.0, "bare_steps_per_s": 10000.0}, "m"),
+            entry("map_jobs2_vs_jobs1", 1.8, "ratio of points/min", TARGETS["study_jobs2_vs_jobs1"], "higher",
+                  {"points": 6, "points_per_min_jobs1": 100.0, "points_per_min_jobs2": 180.0,
+                   "points_per_min_dask2": 150.0, "workload_parallel_ceiling": {"ceiling_speedup": 1.8}}, "m")]
+    table = format_table(rows)
+    assert "drake_runner_vs_bare" in table and ">= 0.8" in table and "NO" in table
+    assert "180 /min (2 jobs)" in table and "2-worker LocalCluster" in table and "yes" in table
