@@ -19,7 +19,7 @@ from analytic import dynamics, model
 from analytic import equations as eq
 from analytic.model import IOM, IV, IX
 from robot.errors import UserError
-from robot.params import Params
+from robot.params import LOG_RATE_HZ, Params
 from robot.results import Event, RunResult
 from robot.scenarios import Scenario
 
@@ -38,7 +38,7 @@ class ReferenceSettings:
     method: str = "Radau"
     rtol: float = 1e-9
     max_step_s: float = 0.02
-    log_rate_hz: float = 500.0
+    log_rate_hz: float = LOG_RATE_HZ
     max_segments: int = 2000
 
 

@@ -25,13 +25,13 @@ from analytic.turn_limit import first_saturation, margin_slope
 from compare import metrics, observed, runners
 from compare.ramp import QUASI_STATIC_FRACTION
 from robot.onsets import DEFAULT as ONSETS
+from robot.params import LOG_RATE_HZ
 
 ENGINES = runners.ENGINES
 VERDICT_ENGINES = ("mujoco", "drake")  # the engines whose onsets are verdicts ("drake-sap": shown once)
 # MuJoCo variants that should not matter, on the same two ramps as "drake-sap": they measure the
 # sliding onset's contact-model resolution (compare.resolution), and are not part of the rows
 RESOLUTION_ENGINES = ("mujoco-halfdt", "mujoco-soft")
-LOG_RATE_HZ = 500.0  # the engines' default log rate (mujoco_model.run, drake_model.run)
 
 
 def engines_for(ramp: dict, r: float) -> tuple[str, ...]:

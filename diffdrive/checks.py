@@ -16,9 +16,10 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from robot.errors import UserError
+from robot.params import LOG_RATE_HZ  # rows per simulated second: every model's default
 
 # ---- durations: bounded by the memory a run's log takes -----------------------------------------
-LOG_RATE_HZ = 500.0  # rows per simulated second: every model's default log rate (docs/schema.md)
+
 # bytes a logged row costs at the run's peak: measured 550 (analytic), 1050 (MuJoCo) and 1170 (Drake)
 # B/row with tracemalloc over 10 s against 20 s straight runs, plus the 360 B/row DataFrame copy
 # made when it is written to parquet; rounded up

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 import time as _time
-from collections.abc import Callable
 
 import numpy as np
 
@@ -24,24 +23,18 @@ from drake_model.settings import DEFAULT, DrakeSettings
 from drake_model.simulation import Simulation, quat_to_rpy
 from robot import controller, onsets, sensor
 from robot.errors import UserError
-from robot.params import Params
+from robot.params import LOG_RATE_HZ, Params
 from robot.path import Path
 from robot.results import Event, RunResult
+from robot.runs import PROGRESS_EVERY_TICKS, VoltageFn, log_every, open_loop
 from robot.scenarios import Scenario
 
 __all__ = ["EXTRA_COLUMNS", "Simulation", "run", "run_scenario"]  # EXTRA_COLUMNS, Simulation: re-exported
 
-VoltageFn = Callable[[Params, float], tuple[float, float]]
-
-
-# control ticks between two calls of a run's progress callback (diffdrive.progress): 0.1 s of
-# simulated time at 1 kHz, so the callback costs nothing measurable
-PROGRESS_EVERY_TICKS = 100
-
 
 def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s: float,
         x_stop: float | None = None, start: tuple[float, float, float] | None = None,
-        settings: DrakeSettings | None = None, log_rate_hz: float = 500.0,
+        settings: DrakeSettings | None = None, log_rate_hz: float = LOG_RATE_HZ,
         initial_velocity: tuple[float, float] = (0.0, 0.0), name: str = "custom", progress=None) -> RunResult:
     """Run the Drake model on `path` (the pure function API, as ``mujoco_model.run.run``).
 
@@ -50,14 +43,8 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     A's x >= x_stop (an error if `duration_s` runs out first). initial_velocity: (V, Omega) of a
     rolling start, wheels rolling without slip.
     """
-    if not isinstance(p, Params):
-        raise UserError(f"run needs a Params object, got {type(p).__name__}")
-    if not duration_s > 0:
-        raise UserError(f"duration {duration_s} s: must be > 0")
+    every = log_every(p, duration_s, log_rate_hz)
     s = settings or DEFAULT
-    if not 0 < log_rate_hz <= p.control_rate:
-        raise UserError(f"log rate {log_rate_hz} Hz: must be > 0 and at most the control rate {p.control_rate} Hz")
-    every = max(1, int(round(p.control_rate / log_rate_hz)))
     wall0 = _time.perf_counter()
     sim = Simulation(p, path, s, start)
     if tuple(initial_velocity) != (0.0, 0.0):
@@ -98,8 +85,6 @@ def _loop(p: Params, sim: Simulation, path: Path, voltages: VoltageFn | None, du
     readings = []
     last_sign = 1.0
     end_detail = f"t = {duration_s:g} s reached" if x_stop is None else None
-    U_max = float(p.U_max)
-    limited = math.isfinite(U_max)
     closed = voltages is None
     xq = sim._cq + 4  # index of A's x in the positions
     for k in range(n_ticks + 1):
@@ -120,10 +105,7 @@ def _loop(p: Params, sim: Simulation, path: Path, voltages: VoltageFn | None, du
             U1, U2 = controller.voltages(p, float(Delta))  # eq. (9), its float path
         else:
             rd = None
-            U1, U2 = voltages(p, t)
-            U1, U2 = float(U1), float(U2)
-            if limited:
-                U1, U2 = min(max(U1, -U_max), U_max), min(max(U2, -U_max), U_max)
+            U1, U2 = open_loop(p, voltages, t)
         if k % every == 0 or last:
             # the last row too is a full tick: its forces are those of the step from its state
             readings.append(rd)
@@ -146,7 +128,7 @@ def _drake_version() -> str | None:
 
 
 def run_scenario(p: Params, scenario: Scenario, duration_s: float | None = None,
-                 settings: DrakeSettings | None = None, log_rate_hz: float = 500.0, progress=None) -> RunResult:
+                 settings: DrakeSettings | None = None, log_rate_hz: float = LOG_RATE_HZ, progress=None) -> RunResult:
     """Run one of ``robot.scenarios.SCENARIOS`` (or any `Scenario`) on the Drake model: its
     path, open-loop voltages (or the closed loop), start pose, rolling start, duration, x_stop."""
     if not isinstance(scenario, Scenario):

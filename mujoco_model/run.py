@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 import time as _time
-from collections.abc import Callable
 
 import numpy as np
 from numba import boolean, float64, njit, types
@@ -24,24 +23,18 @@ from mujoco_model.settings import DEFAULT, MujocoSettings
 from mujoco_model.simulation import Simulation
 from robot import controller, onsets, sensor
 from robot.errors import UserError
-from robot.params import Params
+from robot.params import LOG_RATE_HZ, Params
 from robot.path import TABLES, Path
 from robot.results import Event, RunResult
+from robot.runs import PROGRESS_EVERY_TICKS, VoltageFn, log_every, open_loop
 from robot.scenarios import Scenario
 
 __all__ = ["EXTRA_COLUMNS", "Simulation", "run", "run_scenario"]  # EXTRA_COLUMNS, Simulation: re-exported
 
-VoltageFn = Callable[[Params, float], tuple[float, float]]
-
-
-# control ticks between two calls of a run's progress callback (diffdrive.progress): 0.1 s of
-# simulated time at 1 kHz, so the callback costs nothing measurable
-PROGRESS_EVERY_TICKS = 100
-
 
 def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s: float,
         x_stop: float | None = None, start: tuple[float, float, float] | None = None,
-        settings: MujocoSettings | None = None, log_rate_hz: float = 500.0,
+        settings: MujocoSettings | None = None, log_rate_hz: float = LOG_RATE_HZ,
         initial_velocity: tuple[float, float] = (0.0, 0.0), actuation: bool = True,
         name: str = "custom", record: bool = True, progress=None) -> RunResult:
     """Run the MuJoCo model on `path` (the pure function API used by scenarios and sweeps).
@@ -52,14 +45,8 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     actuation=False disconnects the motors (open circuit: no current, no back-EMF braking).
     record=False skips logging (only for measuring the cost of logging).
     """
-    if not isinstance(p, Params):
-        raise UserError(f"run needs a Params object, got {type(p).__name__}")
-    if not duration_s > 0:
-        raise UserError(f"duration {duration_s} s: must be > 0")
+    every = log_every(p, duration_s, log_rate_hz)
     s = settings or DEFAULT
-    if not 0 < log_rate_hz <= p.control_rate:
-        raise UserError(f"log rate {log_rate_hz} Hz: must be > 0 and at most the control rate {p.control_rate} Hz")
-    every = max(1, int(round(p.control_rate / log_rate_hz)))
     wall0 = _time.perf_counter()
     sim = Simulation(p, path, s, start)
     if not actuation:  # motors disconnected: no transmission, so neither torque nor back-EMF
@@ -104,8 +91,6 @@ def _loop(p: Params, sim: Simulation, path: Path, voltages: VoltageFn | None, du
     end_detail = f"t = {duration_s:g} s reached" if x_stop is None else None
     d = sim.d
     qpos = d.qpos
-    U_max = float(p.U_max)
-    limited = math.isfinite(U_max)
     dt_tick = sim.dt_tick
     for k in range(n_ticks + 1):
         t = k * dt_tick  # exact tick times for the inputs (voltage steps land on their tick)
@@ -126,10 +111,7 @@ def _loop(p: Params, sim: Simulation, path: Path, voltages: VoltageFn | None, du
             U1, U2 = controller.voltages(p, Delta)  # eq. (9), its float path
         else:
             rd = None
-            U1, U2 = voltages(p, t)
-            if limited:
-                U1, U2 = min(max(float(U1), -U_max), U_max), min(max(float(U2), -U_max), U_max)
-            U1, U2 = float(U1), float(U2)
+            U1, U2 = open_loop(p, voltages, t)
         log_row = record and k % every == 0
         if log_row:
             readings.append(rd)
@@ -164,7 +146,7 @@ def _reading_kernel(qpos, lines, arcs, distance, halfwidth, last_sign):
 
 
 def run_scenario(p: Params, scenario: Scenario, duration_s: float | None = None,
-                 settings: MujocoSettings | None = None, log_rate_hz: float = 500.0, progress=None) -> RunResult:
+                 settings: MujocoSettings | None = None, log_rate_hz: float = LOG_RATE_HZ, progress=None) -> RunResult:
     """Run one of ``robot.scenarios.SCENARIOS`` (or any `Scenario`) on the MuJoCo model.
 
     Uses the scenario's path, open-loop voltages (or the closed loop), start pose, rolling start

@@ -9,6 +9,13 @@ import numpy as np
 from robot.params import Params
 
 
+def limit(p: Params, U1: float, U2: float) -> tuple[float, float]:
+    """Two voltages (floats) within the driver limit |U| <= U_max."""
+    if p.U_max == math.inf:  # no driver limit (the default)
+        return U1, U2
+    return min(max(U1, -p.U_max), p.U_max), min(max(U2, -p.U_max), p.U_max)
+
+
 def voltages(p: Params, Delta):
     """U1 = U0 + k Delta, U2 = U0 - k Delta  (eq. 9), clipped to |U| <= U_max.
 
@@ -17,9 +24,7 @@ def voltages(p: Params, Delta):
     """
     if isinstance(Delta, float) and isinstance(p.U0, float):  # one robot: plain floats, no array overhead
         kD = p.k_SI * Delta  # eq. (9)
-        if p.U_max == math.inf:  # no driver limit (the default)
-            return p.U0 + kD, p.U0 - kD
-        return min(max(p.U0 + kD, -p.U_max), p.U_max), min(max(p.U0 - kD, -p.U_max), p.U_max)
+        return limit(p, p.U0 + kD, p.U0 - kD)
     kD = p.k_SI * np.asarray(Delta, float)  # eq. (9)
     if isinstance(p.U_max, float) and p.U_max == math.inf:  # no driver limit (the default)
         return p.U0 + kD, p.U0 - kD

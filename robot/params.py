@@ -48,6 +48,9 @@ from pathlib import Path
 
 from robot.errors import UserError
 
+# rows per simulated second every model logs by default (at most `control_rate`; docs/schema.md)
+LOG_RATE_HZ = 500.0
+
 GYROSCOPIC_OPTIONS = ("as_printed", "consistent")
 
 # unit, sign rule and meaning of each numeric field: kind "pos" (> 0), "nonneg" (>= 0), "any"
