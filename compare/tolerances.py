@@ -6,6 +6,8 @@ changes when it should not matter), never stated and never the size of the disag
 This module measures the one that compares the engines with each other.
 """
 
+import numpy as np
+
 # ---- the cross-engine tolerance: measured, from the runs where physics leaves no freedom ----------
 CROSS_SETTLE_S = 0.1  # s: the start transient of the static and straight runs is left out
 
@@ -16,8 +18,6 @@ def cross_engine(p, static: dict, straight: dict) -> dict:
     split to choose). `static`, `straight`: {engine: RunResult} for two engines. Returns
     ``{value, unit, components}`` (summary.json ``tolerances``): the largest component, relative
     (loads as a fraction of Ns, speed as a fraction of the run's largest speed)."""
-    import numpy as np
-
     a, b = sorted(static)
     comps = []
 

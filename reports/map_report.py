@@ -102,11 +102,10 @@ def summary(map_dir: Path, write: bool = True) -> str:
                      f"{where['a_m'].min():g} to {where['a_m'].max():g} m, f {where['f'].min():g} to "
                      f"{where['f'].max():g}")
         lines.append(text + ".")
-    both = ok.pivot_table(index="key_node", columns="engine", values="sliding_onset_VOmega_m_s2") \
-        if "key_node" in ok.columns else None
-    if both is None:
-        nodes = [c for c in ("h_m", "a_m", "f", "radius_m") if c in ok.columns]
-        both = ok.pivot_table(index=nodes, columns="engine", values="sliding_onset_VOmega_m_s2")
+    # a grid node is every column before `engine` (the point's parameters and radius: docs/map.md),
+    # whatever the grid's axes are
+    nodes = list(ok.columns[:list(ok.columns).index("engine")])
+    both = ok.pivot_table(index=nodes, columns="engine", values="sliding_onset_VOmega_m_s2")
     if {"mujoco", "drake"} <= set(both.columns):
         pair = both.dropna(subset=["mujoco", "drake"])
         if len(pair):
