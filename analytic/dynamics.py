@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from analytic import equations as eq
-from robot.arrays import float_arrays
+from robot.arrays import compilable, float_arrays
 from robot.params import Params
 
 # |phi_k dot| r below which a wheel counts as at rest when modes are chosen, m/s
@@ -76,40 +76,90 @@ def solve(p: Params, V, Om, i1, i2, s1, s2) -> Instant:
     """Solve eqs. (3)-(5) for the accelerations, friction torques and normal forces.
 
     The linear system of the module docstring, by elimination: each of the four mode combinations
-    has a one-line solution in Omegadot, so an instant costs a few array operations (scalars or a
-    batch) instead of an LU factorisation. Agrees with `solve_lu` to rounding
-    (``tests/test_analytic_equations.py``)."""
+    has a one-line solution in Omegadot (`both_rolling`, `pivot_on_1`, `pivot_on_2`, `both_held`),
+    so an instant costs a few array operations (scalars or a batch) instead of an LU
+    factorisation. Agrees with `solve_lu` to rounding (``tests/test_analytic_equations.py``);
+    `solve_one` is the same for one item in plain floats (inside compiled kernels)."""
     V, Om, i1, i2, s1, s2 = float_arrays(V, Om, i1, i2, s1, s2)
     F, T = eq.drive_terms(p, V, Om, i1, i2)
-    N10, N20, d1, d2 = eq.normal_forces_affine(p, V, Om)
-    # rolling wheel k (eqs. 4, 5): Mfr_k = alpha_k + beta_k Omegadot
-    ds1, ds2 = p.delta * s1, p.delta * s2
-    a1, b1, a2, b2 = -ds1 * N10, -ds1 * d1, -ds2 * N20, -ds2 * d2
-    r, l, m, J = p.r, p.l, p.m, p.J
-    l_r = l / r
+    affine = eq.normal_forces_affine(p, V, Om)
+    N10, N20, d1, d2 = affine
+    a1, b1 = rolling_terms(p, s1, N10, d1)
+    a2, b2 = rolling_terms(p, s2, N20, d2)
     roll1, roll2 = s1 != 0, s2 != 0
     if roll1.all() and roll2.all():  # the common case: both wheels rolling
-        Od = (T + l_r * (a1 - a2)) / (J - l_r * (b1 - b2))
-        M1, M2 = a1 + b1 * Od, a2 + b2 * Od
-        Vd = (F + (M1 + M2) / r) / m
-        return Instant(Vd, Od, M1, M2, *eq.normal_forces_at((N10, N20, d1, d2), Od))
-    ml2 = m * l * l
+        Vd, Od, M1, M2 = both_rolling(p, F, T, a1, b1, a2, b2)
+        return Instant(Vd, Od, M1, M2, *eq.normal_forces_at(affine, Od))
     with np.errstate(divide="ignore", invalid="ignore"):
-        Od_rr = (T + l_r * (a1 - a2)) / (J - l_r * (b1 - b2))  # both rolling
-        Od_1 = (T - l * F - 2 * l_r * a2) / (J + ml2 + 2 * l_r * b2)  # wheel 1 at rest
-        Od_2 = (T + l * F + 2 * l_r * a1) / (J + ml2 - 2 * l_r * b1)  # wheel 2 at rest
-    zero = np.zeros_like(V)
-    Od = np.where(roll1, np.where(roll2, Od_rr, Od_2), np.where(roll2, Od_1, zero))
-    M1 = np.where(roll1, a1 + b1 * Od, 0.0)
-    M2 = np.where(roll2, a2 + b2 * Od, 0.0)
-    M1 = np.where(~roll1 & roll2, -r * m * l * Od - r * F - M2, M1)
-    M2 = np.where(roll1 & ~roll2, r * m * l * Od - r * F - M1, M2)
-    both = ~roll1 & ~roll2  # at rest: Vdot = Omegadot = 0, the reactions hold F and T
-    M1 = np.where(both, -0.5 * r * (F + T / l), M1)
-    M2 = np.where(both, -0.5 * r * (F - T / l), M2)
-    Vd = np.where(roll1 & roll2, (F + (M1 + M2) / r) / m, np.where(roll1, l * Od, -l * Od))
-    Vd = np.where(both, zero, Vd)
-    return Instant(Vd, Od, M1, M2, *eq.normal_forces_at((N10, N20, d1, d2), Od))
+        cases = (both_rolling(p, F, T, a1, b1, a2, b2), pivot_on_2(p, F, T, a1, b1),
+                 pivot_on_1(p, F, T, a2, b2), (0.0, 0.0) + both_held(p, F, T))
+    Vd, Od, M1, M2 = (np.where(roll1, np.where(roll2, rr, r1), np.where(roll2, r2, hh))
+                      for rr, r1, r2, hh in zip(*cases, strict=True))
+    return Instant(Vd, Od, M1, M2, *eq.normal_forces_at(affine, Od))
+
+
+@compilable
+def solve_one(p, V, Om, i1, i2, s1, s2):
+    """`solve` for one item in floats, inside compiled kernels: (Vdot, Omegadot, Mfr1, Mfr2, N1, N2)."""
+    F, T = eq.drive_terms(p, V, Om, i1, i2)
+    affine = eq.normal_forces_affine(p, V, Om)
+    N10, N20, d1, d2 = affine
+    a1, b1 = rolling_terms(p, s1, N10, d1)
+    a2, b2 = rolling_terms(p, s2, N20, d2)
+    if s1 != 0 and s2 != 0:
+        Vd, Od, M1, M2 = both_rolling(p, F, T, a1, b1, a2, b2)
+    elif s1 != 0:
+        Vd, Od, M1, M2 = pivot_on_2(p, F, T, a1, b1)
+    elif s2 != 0:
+        Vd, Od, M1, M2 = pivot_on_1(p, F, T, a2, b2)
+    else:
+        M1, M2 = both_held(p, F, T)
+        Vd, Od = 0.0, 0.0
+    N1, N2 = eq.normal_forces_at(affine, Od)
+    return Vd, Od, M1, M2, N1, N2
+
+
+# ---- the elimination, one mode combination each: (Vdot, Omegadot, Mfr1, Mfr2) -------------------
+@compilable
+def rolling_terms(p, s, N0, dN):
+    """Rolling wheel k (eqs. 4 and 5): Mfr_k = alpha_k + beta_k Omegadot; returns (alpha_k, beta_k)."""
+    ds = p.delta * s
+    return -ds * N0, -ds * dN
+
+
+@compilable
+def both_rolling(p, F, T, a1, b1, a2, b2):
+    """Both wheels rolling, Mfr_k = a_k + b_k Omegadot (`rolling_terms`)."""
+    l_r = p.l / p.r
+    Od = (T + l_r * (a1 - a2)) / (p.J - l_r * (b1 - b2))
+    M1, M2 = a1 + b1 * Od, a2 + b2 * Od
+    return (F + (M1 + M2) / p.r) / p.m, Od, M1, M2
+
+
+@compilable
+def pivot_on_1(p, F, T, a2, b2):
+    """Wheel 1 at rest, wheel 2 rolling: the robot pivots about wheel 1 (Vdot = -l Omegadot)."""
+    r, l, m = p.r, p.l, p.m
+    l_r = l / r
+    Od = (T - l * F - 2 * l_r * a2) / (p.J + m * l * l + 2 * l_r * b2)
+    M2 = a2 + b2 * Od
+    return -l * Od, Od, -r * m * l * Od - r * F - M2, M2
+
+
+@compilable
+def pivot_on_2(p, F, T, a1, b1):
+    """Wheel 2 at rest, wheel 1 rolling: the robot pivots about wheel 2 (Vdot = l Omegadot)."""
+    r, l, m = p.r, p.l, p.m
+    l_r = l / r
+    Od = (T + l * F + 2 * l_r * a1) / (p.J + m * l * l - 2 * l_r * b1)
+    M1 = a1 + b1 * Od
+    return l * Od, Od, M1, r * m * l * Od - r * F - M1
+
+
+@compilable
+def both_held(p, F, T):
+    """Both wheels at rest (Vdot = Omegadot = 0): the reactions (Mfr1, Mfr2) hold F and T."""
+    return -0.5 * p.r * (F + T / p.l), -0.5 * p.r * (F - T / p.l)
 
 
 def choose_modes(p: Params, V, Omega, i1, i2, hint=(0.0, 0.0)):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from robot.arrays import compilable
 from robot.params import Params
 
 # sigma_k: the side of wheel k in eq. (1): r phi_k dot = V + sigma_k l Omega
@@ -27,6 +28,7 @@ def pose_rates(V, Omega, psi):
 
 
 # ---- eq. (3): dynamics (Maggi form) and the motor circuits -------------------------------------
+@compilable  # also compiled into the batched integrator's kernel
 def drive_terms(p: Params, V, Omega, i1, i2):
     """The right sides of the two mechanical rows of eq. (3) without the friction torques.
 
@@ -40,6 +42,7 @@ def drive_terms(p: Params, V, Omega, i1, i2):
     return F, T
 
 
+@compilable  # also compiled into the batched integrator's kernel
 def back_emf(p: Params, V, Omega):
     """(n c / r)(V + l Omega), (n c / r)(V - l Omega): the back-EMF of the circuits, eq. (3), V."""
     nc_r = p.n * p.c / p.r
@@ -62,6 +65,7 @@ def rolling_friction_rolling(p: Params, N, s):
     return -p.delta * N * s  # eq. (4), first case
 
 
+@compilable  # also compiled into the batched integrator's kernel
 def stick_threshold(p: Params, N):
     """delta N_k: the largest torque rolling friction can hold a wheel at rest with, eq. (4), N m."""
     return p.delta * N  # eq. (4), second/third case boundary
@@ -75,6 +79,7 @@ def lateral_acceleration(p: Params, V, Omega, Omegadot):
     return V * Omega + p.a * Omegadot
 
 
+@compilable  # also compiled into the batched integrator's kernel
 def normal_forces_affine(p: Params, V, Omega):
     """Eq. (5) as N_k = N_k0 + dN_k * Omegadot, finite for every V, Omega (incl. 0 and V < 0).
 
@@ -92,6 +97,7 @@ def normal_forces(p: Params, V, Omega, Omegadot):
     return normal_forces_at(normal_forces_affine(p, V, Omega), Omegadot)
 
 
+@compilable  # also compiled into the batched integrator's kernel
 def normal_forces_at(affine, Omegadot):
     """N1, N2 of eq. (5) from its affine form (the tuple of `normal_forces_affine`) at Omegadot, N."""
     N10, N20, d1, d2 = affine

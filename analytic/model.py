@@ -28,9 +28,10 @@ def initial_state(scenario: Scenario) -> np.ndarray:
     return y0
 
 
-def inputs(p: Params, scenario: Scenario, path_t, Y, last_sign=1.0):
-    """Motor voltages (U1, U2) in V and the sensor reading, for times `path_t` and states Y."""
-    reading = sensor.read(p, scenario.path, Y[..., IX], Y[..., IY], Y[..., IPSI], last_sign)
+def inputs(p: Params, scenario: Scenario, path_t, Y, last_sign=1.0, reader=sensor.read):
+    """Motor voltages (U1, U2) in V and the sensor reading, for times `path_t` and states Y.
+    `reader`: `sensor.read` or another reading with its arguments and results (`sensor.read_batch`)."""
+    reading = reader(p, scenario.path, Y[..., IX], Y[..., IY], Y[..., IPSI], last_sign)
     if scenario.closed_loop:
         U1, U2 = controller.voltages(p, reading.Delta)  # eq. (9)
     elif np.ndim(path_t) == 0:  # one instant (possibly for a batch of parameter sets)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numba.extending import register_jitable
 
 
 def float_arrays(*values) -> tuple[np.ndarray, ...]:
@@ -15,3 +16,11 @@ def float_arrays(*values) -> tuple[np.ndarray, ...]:
         if all(type(v) is np.ndarray and v.dtype == np.float64 and v.shape == shape for v in values[1:]):
             return values
     return tuple(np.broadcast_arrays(*(np.asarray(v, float) for v in values)))
+
+
+def compilable(fn):
+    """Mark a function of the NumPy code paths as also usable inside numba kernels: numba's
+    `register_jitable`, so that a kernel compiles this same source (no second copy of the
+    formula), with NumPy's float error model (x / 0 gives inf, not an exception). In Python the
+    function is returned unchanged."""
+    return register_jitable(error_model="numpy")(fn)

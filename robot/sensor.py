@@ -92,6 +92,36 @@ def read_kernel(lines, arcs, x, y, psi, distance, halfwidth, last_sign):
     return Delta, raw, sx, sy
 
 
+BATCH = float64[:]  # one value per pose (any layout: the state's columns are strided views)
+
+
+@njit(types.void(*TABLES, BATCH, BATCH, BATCH, BATCH, BATCH, BATCH, BATCH, BATCH, BATCH, BATCH), cache=True)
+def read_batch_kernel(lines, arcs, x, y, psi, distance, halfwidth, last_sign, Delta, raw, sx, sy):
+    """`read_kernel` for each pose of a batch, into the arrays Delta, raw, sx, sy."""
+    for b in range(x.shape[0]):
+        Delta[b], raw[b], sx[b], sy[b] = read_kernel(lines, arcs, x[b], y[b], psi[b], distance[b],
+                                                     halfwidth[b], last_sign[b])
+
+
+def read_batch(p: Params, path: Path, x, y, psi, last_sign=1.0) -> Reading:
+    """`read_vectorised` for a batch of poses (1-D arrays, `p` a batch of parameter sets or one),
+    compiled: `read_kernel` per pose (``tests/test_bench.py`` checks it equals the vectorised path)."""
+    x, y, psi = (v if type(v) is np.ndarray and v.dtype == np.float64 and v.ndim == 1 else
+                 np.array(v, float).reshape(-1) for v in (x, y, psi))
+    n = x.shape[0]
+    distance, halfwidth, last = (_per_pose(v, n) for v in (p.sensor_distance, p.sensor_halfwidth, last_sign))
+    Delta, raw, sx, sy = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    lines, arcs = path._scalar_pieces
+    read_batch_kernel(lines, arcs, x, y, psi, distance, halfwidth, last, Delta, raw, sx, sy)
+    return Reading(Delta, raw, sx, sy)
+
+
+def _per_pose(v, n: int) -> np.ndarray:
+    if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (n,):
+        return v
+    return np.full(n, v, float) if np.ndim(v) == 0 else np.array(np.broadcast_to(v, (n,)), float)
+
+
 def lost_scalar(Delta: float, raw: float) -> bool:
     """`Reading.lost` for one reading of `read_scalar`."""
     return not abs(raw) <= abs(Delta) + 1e-12
