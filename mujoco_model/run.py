@@ -16,15 +16,15 @@ import math
 import time as _time
 
 import numpy as np
-from numba import boolean, float64, njit, types
 
+from mujoco_model import kernel
 from mujoco_model.columns import EXTRA_COLUMNS, columns
 from mujoco_model.settings import DEFAULT, MujocoSettings
 from mujoco_model.simulation import Simulation
-from robot import controller, onsets, sensor
+from robot import onsets
 from robot.errors import UserError
 from robot.params import LOG_RATE_HZ, Params
-from robot.path import TABLES, Path
+from robot.path import Path
 from robot.results import Event, RunResult
 from robot.runs import PROGRESS_EVERY_TICKS, VoltageFn, log_every, open_loop
 from robot.scenarios import Scenario
@@ -81,68 +81,31 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
 def _loop(p: Params, sim: Simulation, path: Path, voltages: VoltageFn | None, duration_s: float,
           x_stop: float | None, every: int, record: bool, progress=None):
     """The control loop: ticks 0 .. n (t = k dt_tick), inputs from the closed loop or `voltages`,
-    a raw row every `every` ticks and at the end. Returns the raw rows (None if not `record`), the
-    closed loop's sensor readings per row and how the run ended (None: `x_stop` not reached)."""
+    a raw row every `every` ticks and at the end, compiled (`Simulation.advance`) in chunks of
+    PROGRESS_EVERY_TICKS ticks (the open-loop voltages of a chunk are computed before it). Returns
+    the raw rows (None if not `record`), the closed loop's sensor readings per row (Delta, sensor x,
+    sensor y, lost) and how the run ended (None: `x_stop` not reached)."""
     n_ticks = int(math.ceil(duration_s / sim.dt_tick - 1e-9))
     buf = np.empty((n_ticks // every + 2, sim._nraw)) if record else None
-    nrow = 0
-    readings = []
-    last_sign = 1.0
+    readings = np.zeros((n_ticks // every + 2, 4))
     end_detail = f"t = {duration_s:g} s reached" if x_stop is None else None
-    d = sim.d
-    qpos = d.qpos
     dt_tick = sim.dt_tick
-    for k in range(n_ticks + 1):
-        t = k * dt_tick  # exact tick times for the inputs (voltage steps land on their tick)
-        if progress is not None and k % PROGRESS_EVERY_TICKS == 0:
-            progress(t, duration_s, steps=sim.steps)
-        if x_stop is not None and qpos[0] >= x_stop:
-            end_detail = f"x of A = {d.qpos[0]:.4f} m >= x_stop = {x_stop:g} m"
-            if record:
-                sim.record(buf[nrow], t)
-                nrow += 1
-                readings.append(_reading_row(p, path, qpos, last_sign) if voltages is None else None)
+    sim.nrow = 0
+    for k0 in range(0, n_ticks + 1, PROGRESS_EVERY_TICKS):
+        k1 = min(k0 + PROGRESS_EVERY_TICKS, n_ticks + 1)
+        if progress is not None:
+            progress(k0 * dt_tick, duration_s, steps=sim.steps)
+        U = None if voltages is None else np.array([open_loop(p, voltages, k * dt_tick) for k in range(k0, k1)])
+        status, k = sim.advance(k0, k1, U, buf, readings, n_ticks=n_ticks, every=every, path=path, x_stop=x_stop)
+        if status == kernel.X_STOP:
+            end_detail = f"x of A = {sim.d.qpos[0]:.4f} m >= x_stop = {x_stop:g} m"
+        if status != kernel.DONE:
+            if record and (status == kernel.X_STOP or k % every == 0):
+                sim.record(buf[sim.nrow], k * dt_tick)
+                sim.nrow += 1
             break
-        if voltages is None:
-            rd = _reading_row(p, path, qpos, last_sign)
-            Delta = rd[0]
-            if Delta != 0:
-                last_sign = math.copysign(1.0, Delta)
-            U1, U2 = controller.voltages(p, Delta)  # eq. (9), its float path
-        else:
-            rd = None
-            U1, U2 = open_loop(p, voltages, t)
-        log_row = record and k % every == 0
-        if log_row:
-            readings.append(rd)
-        if k == n_ticks:
-            if log_row:
-                d.ctrl[0], d.ctrl[1] = U1, U2
-                sim.record(buf[nrow], t)
-                nrow += 1
-            break
-        if log_row:
-            sim.tick(U1, U2, buf[nrow], t)
-            nrow += 1
-        else:
-            sim.tick(U1, U2)
-    return (buf[:nrow] if record else None), readings, end_detail
-
-
-def _reading_row(p: Params, path: Path, qpos: np.ndarray, last_sign: float) -> tuple:
-    """The sensor reading at the pose in `qpos` (MuJoCo's, free joint first): (Delta, sensor x,
-    sensor y, line lost); one compiled call per control tick."""
-    lines, arcs = path._scalar_pieces
-    return _reading_kernel(qpos, lines, arcs, p.sensor_distance, p.sensor_halfwidth, last_sign)
-
-
-@njit(types.Tuple((float64, float64, float64, boolean))(float64[::1], *TABLES, float64, float64, float64), cache=True)
-def _reading_kernel(qpos, lines, arcs, distance, halfwidth, last_sign):
-    """`sensor.read_kernel` at A's pose in MuJoCo's qpos (x, y, z, quaternion w x y z)."""
-    w, x, y, z = qpos[3], qpos[4], qpos[5], qpos[6]
-    psi = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))  # the yaw of `simulation.quat_to_rpy`
-    Delta, raw, sx, sy = sensor.read_kernel(lines, arcs, qpos[0], qpos[1], psi, distance, halfwidth, last_sign)
-    return Delta, sx, sy, not abs(raw) <= abs(Delta) + 1e-12  # sensor.lost_scalar
+    nrow = sim.nrow
+    return (buf[:nrow] if record else None), (readings[:nrow] if voltages is None else None), end_detail
 
 
 def run_scenario(p: Params, scenario: Scenario, duration_s: float | None = None,

@@ -1,8 +1,9 @@
 """One MuJoCo robot, stepped control tick by control tick: the building block of every run.
 
 ``Simulation`` builds and settles the model, holds the voltages for a control period (``nstep``
-MuJoCo steps in one ``mj_step`` call), reads the contact sensors and the rolling-resistance
-torques, and writes raw log rows (``mujoco_model.columns`` turns them into columns).
+MuJoCo steps), reads the contact sensors and the rolling-resistance torques, and writes raw log
+rows (``mujoco_model.columns`` turns them into columns). The ticks themselves are compiled
+(``mujoco_model.kernel``): `advance` runs a stretch of a run's ticks, `tick` one of them.
 
 Rolling resistance (``settings.rolling == "frictionloss"``, the default): at every control tick the
 wheel hinges' dry friction (``dof_frictionloss``) is set to ``delta * N_k`` from the normal force
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from mujoco_model import kernel
 from mujoco_model.build import SENSOR_NAMES, WHEEL_NAMES, build_model
 from mujoco_model.settings import DEFAULT, MujocoSettings
 from robot.errors import UserError
@@ -118,35 +120,104 @@ class Simulation:
         self._wheel_dofs = tuple(int(v) for v in self.ix.wheel_dof)
         self._nraw = 1 + self.m.nq + self.m.nv + self.m.na + self.m.nu + self.m.nsensordata + 2
         self.t0 = 0.0
-        self.steps = 0
         self.settling = False
-        self._last_N = (0.0, 0.0)
-        self._last_tau = (0.0, 0.0)
-        # views on MuJoCo's fixed-size arrays and constants, looked up once (the per-tick code is
-        # the hot loop of every run: attribute look-ups and NumPy calls on 2-vectors dominate it)
-        self._qpos, self._qvel, self._ctrl, self._sd = self.d.qpos, self.d.qvel, self.d.ctrl, self.d.sensordata
-        self._fl = self.m.dof_frictionloss
-        self._n_adr = tuple(self.ix.contact[k].start + 3 for k in (0, 1))
-        self._frictionloss = self.s.rolling == "frictionloss"
-        self._condim6 = self.s.rolling == "condim6"
-        _check_friction_rows(self.m, self._wheel_dofs)  # `rolling_torques` reads rows 0 and 1
+        _check_friction_rows(self.m, self._wheel_dofs)  # the kernel's rolling torques read rows 0 and 1
         S = mujoco.mjtState
-        self._state_sig = int(S.mjSTATE_TIME | S.mjSTATE_QPOS | S.mjSTATE_QVEL | S.mjSTATE_ACT | S.mjSTATE_CTRL)
+        state_sig = int(S.mjSTATE_TIME | S.mjSTATE_QPOS | S.mjSTATE_QVEL | S.mjSTATE_ACT | S.mjSTATE_CTRL)
         self._state_end = 1 + self.m.nq + self.m.nv + self.m.na + self.m.nu  # a log row's state part
-        assert mujoco.mj_stateSize(self.m, self._state_sig) == self._state_end
-        self._ticks_to_check = CHECK_EVERY_TICKS
-        self._checked_t = 0.0  # time of the last passed `check`
-        self._floor = self.s.rolling_reaction == "floor"
-        self._delta = float(p.delta)
-        self._max_speed = float(self.s.max_speed)
-        self._sd_slice = slice(self._state_end, self._state_end + self.m.nsensordata)  # of a log row
+        assert mujoco.mj_stateSize(self.m, state_sig) == self._state_end
+        self._init_kernel(state_sig)
         if settle:
             self.settle()
+
+    def _init_kernel(self, state_sig: int) -> None:
+        """The compiled tick's constants, carried state and views on MuJoCo's buffers (`kernel`)."""
+        m, d, s, ix = self.m, self.d, self.s, self.ix
+        self._fcfg = np.zeros(kernel.NF)
+        self._fcfg[[kernel.F_DT_TICK, kernel.F_DELTA, kernel.F_MAX_SPEED]] = (self.dt_tick, self.p.delta, s.max_speed)
+        self._fcfg[kernel.F_X_STOP] = np.nan
+        self._fcfg[[kernel.F_DISTANCE, kernel.F_HALFWIDTH, kernel.F_U0, kernel.F_K, kernel.F_U_MAX]] = (
+            self.p.sensor_distance, self.p.sensor_halfwidth, self.p.U0, self.p.k_SI, self.p.U_max)
+        self._icfg = np.zeros(kernel.NI, np.int64)
+        i = self._icfg
+        i[kernel.I_NSTEP], i[kernel.I_MODE], i[kernel.I_FLOOR] = self.nstep, kernel.MODES[s.rolling], \
+            s.rolling_reaction == "floor"
+        i[kernel.I_DOF0], i[kernel.I_DOF1] = self._wheel_dofs
+        i[kernel.I_C0], i[kernel.I_C1] = ix.contact[0].start, ix.contact[1].start
+        i[kernel.I_N0], i[kernel.I_N1] = ix.contact[0].start + 3, ix.contact[1].start + 3
+        i[kernel.I_CHASSIS], i[kernel.I_STATE_END], i[kernel.I_SIG] = self._chassis, self._state_end, state_sig
+        i[kernel.I_CHECK_EVERY] = CHECK_EVERY_TICKS
+        self._fst = np.zeros(kernel.NFS)
+        self._fst[kernel.S_LAST_SIGN] = 1.0
+        self._ist = np.zeros(kernel.NIS, np.int64)
+        self._ist[kernel.S_TO_CHECK] = CHECK_EVERY_TICKS
+        self._views = (d.qpos, d.qvel, d.ctrl, d.sensordata, m.dof_frictionloss, d.xmat.reshape(-1), self._warnings,
+                       kernel.pointer_field(d, "efc_force"), np.zeros(2))
+        self._no_path = (np.zeros((0, 4)), np.zeros((0, 6)))
+        self._no_rows = np.zeros((0, self._nraw))
+        self._no_U = np.zeros((0, 2))
+        self._U1 = np.zeros((1, 2))  # `tick`'s voltages
+        self._ma, self._da = m._address, d._address
+        self._no_readings = np.zeros((0, 4))
+
+    # ---- the state carried from tick to tick (in the kernel's arrays) -------------------------
+    @property
+    def steps(self) -> int:
+        """MuJoCo steps since t = 0."""
+        return int(self._ist[kernel.S_STEPS])
+
+    @steps.setter
+    def steps(self, v: int) -> None:
+        self._ist[kernel.S_STEPS] = v
+
+    @property
+    def nrow(self) -> int:
+        """Log rows written by `advance` since the last `place` (the next row's index)."""
+        return int(self._ist[kernel.S_NROW])
+
+    @nrow.setter
+    def nrow(self, v: int) -> None:
+        self._ist[kernel.S_NROW] = v
+
+    @property
+    def _last_N(self) -> tuple[float, float]:
+        """N_k of the last step (N): the next tick's friction loss delta N_k."""
+        return float(self._fst[kernel.S_N1]), float(self._fst[kernel.S_N2])
+
+    @_last_N.setter
+    def _last_N(self, v: tuple[float, float]) -> None:
+        self._fst[kernel.S_N1], self._fst[kernel.S_N2] = v
+
+    @property
+    def _checked_t(self) -> float:
+        """Time of the last passed state check (s)."""
+        return int(self._ist[kernel.S_CHECKED_STEPS]) * self.s.timestep
 
     # ---- stepping --------------------------------------------------------------------------
     @property
     def t(self) -> float:
         return self.d.time - self.t0
+
+    def advance(self, k0: int, k1: int, U: np.ndarray | None = None, rows: np.ndarray | None = None,
+                readings: np.ndarray | None = None, *, n_ticks: int, every: int = 1, path: Path | None = None,
+                x_stop: float | None = None, t_offset: float = 0.0) -> tuple[int, int]:
+        """Ticks k0 .. k1 - 1 of a run of `n_ticks` ticks, compiled (`kernel.advance`): open loop
+        with `U` (k1 - k0, 2) volts, or the closed loop of eq. (9) on `path` (U None); log rows
+        into `rows` at `self.nrow` every `every` ticks (rows None: no log). Returns (status, k)
+        (`kernel` DONE, X_STOP or LAST); a failed state check raises UserError."""
+        f, i = self._fcfg, self._icfg
+        f[kernel.F_T_OFFSET] = t_offset
+        f[kernel.F_X_STOP] = np.nan if x_stop is None else x_stop
+        i[kernel.I_N_TICKS], i[kernel.I_EVERY] = n_ticks, every
+        i[kernel.I_RECORD], i[kernel.I_CLOSED] = rows is not None, U is None
+        lines, arcs = path._scalar_pieces if U is None else self._no_path
+        status, k = kernel.advance(
+            self._ma, self._da, k0, k1, self._no_U if U is None else U,
+            self._no_rows if rows is None else rows, self._no_readings if readings is None else readings,
+            self._fst, self._ist, f, i, *self._views, lines, arcs)
+        if status == kernel.FAILED:
+            self._fail(np.abs(self.d.qvel).max())
+        return status, k
 
     def normal_forces(self) -> np.ndarray:
         """N1, N2 (N) from the last computed sensor values."""
@@ -154,57 +225,30 @@ class Simulation:
         return np.array([sd[self.ix.contact[0].start + 3], sd[self.ix.contact[1].start + 3]])
 
     def tick(self, U1: float, U2: float, log: np.ndarray | None = None, t_log: float | None = None) -> None:
-        """Hold (U1, U2) for one control period; update rolling friction from the measured N_k.
+        """Hold (U1, U2) for one control period; update rolling friction from the measured N_k
+        (one tick of `kernel.advance`).
 
         log: a raw log row (see `record`) to fill with the state at the tick's start and the
         forces of the tick's first step, taken between that step's ``mj_step1`` and ``mj_step2``
         (no extra ``mj_forward``: the row costs a few copies). t_log: the row's time."""
-        d, m = self.d, self.m
-        ctrl = self._ctrl
-        ctrl[0] = U1
-        ctrl[1] = U2
-        if self._frictionloss:
-            # N_k and tau_k as computed inside the last step (saved below, so that a log row's
-            # extra mj_forward does not change the trajectory)
-            dof0, dof1 = self._wheel_dofs
-            N1, N2 = self._last_N
-            self._fl[dof0] = self._delta * max(N1, 0.0)
-            self._fl[dof1] = self._delta * max(N2, 0.0)
-            if self._floor:
-                # the hinge's friction-loss torque tau_k acts on the wheel and, as reaction, -tau_k
-                # on the chassis; the floor couple of rolling resistance has its reaction in the
-                # floor, so give the chassis +tau_k back (tau_k of the last step)
-                # (through the actuator "rolling_reaction": a torque about the chassis' own y1)
-                ctrl[2] = self._last_tau[0] + self._last_tau[1]
+        self._U1[0, 0], self._U1[0, 1] = U1, U2
         if log is None:
-            mujoco.mj_step(m, d, self.nstep)
-        else:  # mj_step split in its two halves: the state's forces are computed between them
-            mujoco.mj_step1(m, d)
-            self._log_state(log, d.time - self.t0 if t_log is None else t_log)
-            mujoco.mj_step2(m, d)
-            self._log_forces(log)
-            if self.nstep > 1:
-                mujoco.mj_step(m, d, self.nstep - 1)
-        self.steps += self.nstep
-        self._ticks_to_check -= 1
-        if self._ticks_to_check <= 0:
-            self.check()
-        if self._frictionloss:
-            sd, (a1, a2) = self._sd, self._n_adr
-            self._last_N = (float(sd[a1]), float(sd[a2]))
-            self._last_tau = self.rolling_torques()
+            self.advance(0, 1, self._U1, n_ticks=1)
+            return
+        nrow = self.nrow
+        self.nrow = 0
+        self.advance(0, 1, self._U1, log.reshape(1, -1), n_ticks=1,
+                     t_offset=self.d.time - self.t0 if t_log is None else t_log)
+        self.nrow = nrow
 
     def check(self) -> None:
         """Raise UserError on any MuJoCo warning, NaN or exploding state since the last check
-        (`tick` runs this every CHECK_EVERY_TICKS ticks; MuJoCo resets the data on a bad state
-        and counts a warning, so the error names the window between the two checks)."""
-        qvel = self._qvel.tolist()  # a few floats: Python's max is cheaper than NumPy's here
-        vmax = max(map(abs, qvel), default=0.0)
-        if (any(self._warnings.tolist()) or not vmax <= self._max_speed or not math.isfinite(sum(qvel))
-                or not -1.0 < self._qpos[2] < 100.0):
+        (`kernel.advance` runs it every CHECK_EVERY_TICKS ticks; MuJoCo resets the data on a bad
+        state and counts a warning, so the error names the window between the two checks)."""
+        if not kernel.state_ok(self.d.qpos, self.d.qvel, self._warnings, self.s.max_speed):
             self._fail(np.abs(self.d.qvel).max())
-        self._ticks_to_check = CHECK_EVERY_TICKS
-        self._checked_t = self.steps * self.s.timestep
+        self._ist[kernel.S_TO_CHECK] = CHECK_EVERY_TICKS
+        self._ist[kernel.S_CHECKED_STEPS] = self._ist[kernel.S_STEPS]
 
     def _fail(self, vmax) -> None:
         d = self.d
@@ -248,44 +292,25 @@ class Simulation:
         d.act[:] = 0.0
         d.qacc_warmstart[:] = 0.0
         mujoco.mj_forward(self.m, d)
+        efc = self._views[7]
+        if d.nefc and int(efc[0]) != d.efc_force.ctypes.data:  # `kernel.pointer_field`, checked once more
+            raise UserError("MuJoCo: the compiled tick does not find mjData.efc_force (layout changed?)")
         self._last_N = tuple(float(v) for v in self.normal_forces())
-        self._last_tau = (0.0, 0.0)
+        self._fst[[kernel.S_TAU1, kernel.S_TAU2]] = 0.0  # no rolling torque yet: no chassis reaction
         self.t0 = d.time
         self.steps = 0
-        self._checked_t = 0.0
+        self.nrow = 0
+        self._ist[kernel.S_CHECKED_STEPS] = 0
+        self._fst[kernel.S_LAST_SIGN] = 1.0  # the sensor's side before any reading
 
     # ---- one record -----------------------------------------------------------------------
     def rolling_torques(self) -> tuple[float, float]:
-        """The rolling-resistance torque on each wheel now (N m), as two floats (also the per-tick
-        look-up): mode "frictionloss", the wheel hinges' friction-loss constraint forces; "condim6",
-        the contact torque about the axle; "none", zero."""
-        d = self.d
-        if self._frictionloss:
-            # the wheels' friction-loss rows are rows 0 and 1, those that exist (a row exists only
-            # for friction loss > 0; `_check_friction_rows`)
-            fl, (dof0, dof1) = self._fl, self._wheel_dofs
-            on0, on1 = fl[dof0] > 0.0, fl[dof1] > 0.0
-            if on0 and on1:
-                f0, f1 = d.efc_force[:2].tolist()
-                return f0, f1
-            if on0 or on1:
-                f0 = float(d.efc_force[0])
-                return (f0, 0.0) if on0 else (0.0, f0)
-            return 0.0, 0.0
-        if self._condim6:
-            axle = d.xmat[self._chassis].reshape(3, 3)[:, 1]
-            sd, (c0, c1) = d.sensordata, self.ix.contact[:2]
-            return float(sd[c0][4:7] @ axle), float(sd[c1][4:7] @ axle)
-        return 0.0, 0.0
-
-    def _log_state(self, row: np.ndarray, t: float) -> None:
-        # time, qpos, qvel, act, ctrl: exactly a log row's first part, in one C call
-        mujoco.mj_getState(self.m, self.d, row[:self._state_end], self._state_sig)
-        row[0] = t
-
-    def _log_forces(self, row: np.ndarray) -> None:
-        row[self._sd_slice] = self._sd
-        row[-2], row[-1] = self.rolling_torques()
+        """The rolling-resistance torque on each wheel now (N m), as two floats (`kernel.rolling_torques`):
+        mode "frictionloss", the wheel hinges' friction-loss constraint forces; "condim6", the
+        contact torque about the axle; "none", zero."""
+        i, (_, _, _, sd, fl, xmat, _, efc, scratch) = self._icfg, self._views
+        return kernel.rolling_torques(i[kernel.I_MODE], fl, i[kernel.I_DOF0], i[kernel.I_DOF1], efc, scratch, sd,
+                                      i[kernel.I_C0], i[kernel.I_C1], xmat, i[kernel.I_CHASSIS])
 
     def record(self, out: np.ndarray | None = None, t: float | None = None) -> np.ndarray:
         """One raw log row: t, qpos, qvel, act, ctrl, sensordata, rolling torques (after mj_forward:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import float64, njit, types
 
 from robot.params import Params
 
@@ -16,6 +17,19 @@ def limit(p: Params, U1: float, U2: float) -> tuple[float, float]:
     return min(max(U1, -p.U_max), p.U_max), min(max(U2, -p.U_max), p.U_max)
 
 
+@njit(types.UniTuple(float64, 2)(float64, float64, float64, float64), cache=True)
+def voltages_kernel(U0, k_SI, U_max, Delta):
+    """eq. (9) for one float Delta, compiled (the float path of `voltages`, and the MuJoCo tick's):
+    U1 = U0 + k Delta, U2 = U0 - k Delta, clipped to |U| <= U_max as Python's min/max clip."""
+    kD = k_SI * Delta  # eq. (9)
+    U1, U2 = U0 + kD, U0 - kD
+    if U_max == math.inf:  # no driver limit (the default)
+        return U1, U2
+    U1 = -U_max if -U_max > U1 else U1  # max(U1, -U_max), keeping a NaN as Python's max does
+    U2 = -U_max if -U_max > U2 else U2
+    return (U_max if U_max < U1 else U1), (U_max if U_max < U2 else U2)  # min(., U_max)
+
+
 def voltages(p: Params, Delta):
     """U1 = U0 + k Delta, U2 = U0 - k Delta  (eq. 9), clipped to |U| <= U_max.
 
@@ -23,8 +37,7 @@ def voltages(p: Params, Delta):
     gain per metre is ``k / delta_unit``. Returns (U1, U2) in volts.
     """
     if isinstance(Delta, float) and isinstance(p.U0, float):  # one robot: plain floats, no array overhead
-        kD = p.k_SI * Delta  # eq. (9)
-        return limit(p, p.U0 + kD, p.U0 - kD)
+        return voltages_kernel(p.U0, p.k_SI, p.U_max, Delta)
     kD = p.k_SI * np.asarray(Delta, float)  # eq. (9)
     if isinstance(p.U_max, float) and p.U_max == math.inf:  # no driver limit (the default)
         return p.U0 + kD, p.U0 - kD

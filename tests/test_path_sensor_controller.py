@@ -54,6 +54,18 @@ def test_voltage_limit(paper):
     assert (U1, U2) == (5.0, -5.0)
 
 
+@pytest.mark.parametrize("U_max", [math.inf, 5.0])
+@pytest.mark.parametrize("Delta", [0.1, -0.1, 0.0, -0.0, 1e-3, math.nan, math.inf])
+def test_compiled_eq9_clips_as_python(paper, U_max, Delta):
+    """eq. (9)'s compiled float path (`voltages_kernel`) is Python's min/max clip of U0 +- k Delta,
+    also for a NaN reading (it stays NaN: the state check then stops the run) and an infinite one."""
+    q = paper.replace(U_max=U_max)
+    kD = q.k_SI * Delta
+    expected = (min(max(q.U0 + kD, -U_max), U_max), min(max(q.U0 - kD, -U_max), U_max))
+    got = controller.voltages(q, Delta)
+    assert np.array_equal(got, expected, equal_nan=True) and all(type(v) is float for v in got)
+
+
 def test_mirrored_path_mirrors_readings(paper):
     path, mirror = s_curve(), s_curve().mirrored()
     x, y, psi = np.array([5.0, 8.0]), np.array([1.4, 2.3]), np.array([0.3, 0.1])
