@@ -93,14 +93,14 @@ def confirm(verdicts: list[dict], cross: dict | None) -> None:
 
 
 def eq5_on_state_table(p: Params, m: RunResult) -> pd.DataFrame:
-    """Eq. (5) and 5-ext evaluated on MuJoCo's own state, beside MuJoCo's measured N (for plots
-    and recordings): columns t_s, Omegadot_rad_s2, N1_mujoco_N, N2_mujoco_N, N1_eq5_N, N2_eq5_N,
-    N1_ext_N, N2_ext_N."""
+    """Eq. (5) and 5-ext evaluated on an engine's own state, beside the engine's measured N (for
+    plots and recordings): columns t_s, Omegadot_rad_s2, N1_<engine>_N, N2_<engine>_N (engine:
+    ``m.model``, "mujoco" or "drake"), N1_eq5_N, N2_eq5_N, N1_ext_N, N2_ext_N."""
     state = metrics.engine_state(m)
     N5 = metrics.eq5_on_engine_state(p, m, "5")
     Next = metrics.eq5_on_engine_state(p, m, "5-ext")
-    return pd.DataFrame({"t_s": m.t, "Omegadot_rad_s2": state["Omegadot"], "N1_mujoco_N": m["N1_N"],
-                         "N2_mujoco_N": m["N2_N"], "N1_eq5_N": N5[0], "N2_eq5_N": N5[1],
+    return pd.DataFrame({"t_s": m.t, "Omegadot_rad_s2": state["Omegadot"], f"N1_{m.model}_N": m["N1_N"],
+                         f"N2_{m.model}_N": m["N2_N"], "N1_eq5_N": N5[0], "N2_eq5_N": N5[1],
                          "N1_ext_N": Next[0], "N2_ext_N": Next[1]})
 
 
