@@ -36,8 +36,8 @@ from numba import boolean, float64, int64, njit, types
 from analytic import dynamics, model
 from analytic import equations as eq
 from analytic.model import II1, II2, IOM, IPHI1, IPHI2, IPSI, IV, IX, IY
-from robot import sensor
-from robot.arrays import compilable
+from robot import arrays, sensor
+from robot.arrays import compilable, source_stamp
 from robot.errors import UserError
 from robot.params import Params
 from robot.results import RunResult
@@ -156,20 +156,23 @@ LOG_BLOCK = 64
 def _log_columns(p, scenario, logs):
     """The columns (B, n_log) of the logged steps (`model.signals` on blocks of steps, arrays
     (steps, B)) and the first times of `liftoff`, `slip_onset`, `line_lost` per item."""
-    blocks = []
-    for k in range(0, len(logs), LOG_BLOCK):
+    n, B = len(logs), len(p)
+    cols: dict[str, np.ndarray] = {}
+    hits = {k: np.zeros((n, B), bool) for k in ("liftoff", "slip_onset", "line_lost")}
+    for k in range(0, n, LOG_BLOCK):
         rows = logs[k:k + LOG_BLOCK]
         t, Y, U1, U2, rd, s1, s2 = ([row[j] for row in rows] for j in range(7))
         reading = sensor.Reading(*(np.stack([getattr(r, f) for r in rd]) for f in READING_FIELDS))
-        blocks.append(model.signals(p, scenario, np.array(t)[:, None], np.stack(Y), np.stack(s1), np.stack(s2),
-                                    known_inputs=(np.stack(U1), np.stack(U2), reading)))
-    cols = {c: np.concatenate([b[c] for b in blocks]) for c in blocks[0]}  # (n_log, B)
-    t = cols["t_s"][:, 0]
-    hits = {"liftoff": (cols["N1_N"] <= 0) | (cols["N2_N"] <= 0),
-            "slip_onset": cols["slip_margin_eq8"] >= 1.0,
-            "line_lost": ~(np.abs(cols["Delta_raw_m"]) < p.sensor_halfwidth)}
+        block = model.signals(p, scenario, np.array(t)[:, None], np.stack(Y), np.stack(s1), np.stack(s2),
+                              known_inputs=(np.stack(U1), np.stack(U2), reading))  # (steps, B)
+        for c, v in block.items():
+            cols.setdefault(c, np.empty((B, n), v.dtype))[:, k:k + len(rows)] = v.T
+        hits["liftoff"][k:k + len(rows)] = (block["N1_N"] <= 0) | (block["N2_N"] <= 0)
+        hits["slip_onset"][k:k + len(rows)] = block["slip_margin_eq8"] >= 1.0
+        hits["line_lost"][k:k + len(rows)] = ~(np.abs(block["Delta_raw_m"]) < p.sensor_halfwidth)
+    t = np.array([row[0] for row in logs], float)
     first = {k: np.where(h.any(axis=0), t[np.argmax(h, axis=0)], np.nan) for k, h in hits.items()}
-    return {c: np.ascontiguousarray(v.T) for c, v in cols.items()}, first
+    return cols, first
 
 
 READING_FIELDS = ("Delta", "Delta_raw", "sensor_x", "sensor_y")
@@ -229,13 +232,6 @@ def _modes(p, V, Om, i1, i2):
 ROWS, VALUES = float64[:, ::1], float64[::1]
 
 
-@njit(types.void(ROWS, ROWS, VALUES, VALUES), cache=True, error_model="numpy")
-def _modes_kernel(tab, Y, s1, s2):
-    """`_modes` of every item at the state Y (B, 9), into s1, s2."""
-    for b in range(Y.shape[0]):
-        s1[b], s2[b] = _modes(_item(tab, b), Y[b, IV], Y[b, IOM], Y[b, II1], Y[b, II2])
-
-
 @compilable
 def _step(p, y, U1, U2, dt, decay, mean_factor, out):
     """One step of the scheme of the module docstring for one item, from state y into `out`."""
@@ -266,19 +262,38 @@ def _step(p, y, U1, U2, dt, decay, mean_factor, out):
     out[II1], out[II2] = i_ss1 + (i1 - i_ss1) * decay, i_ss2 + (i2 - i_ss2) * decay
 
 
-@njit(types.UniTuple(int64, 2)(ROWS, ROWS, VALUES, VALUES, VALUES, VALUES, float64, float64, float64,
-                               boolean[::1], VALUES, ROWS), cache=True, error_model="numpy")
-def _step_kernel(tab, Y, U1, U2, decay, mean_factor, dt, t, x_stop, active, t_stop, out):
-    """One step of every item (`_step`) from Y into `out`, and the x_stop crossings (`active`,
-    `t_stop`, updated in place). Returns (items still active, first item with a non-finite new
-    state or -1)."""
-    n_active, bad = 0, -1
-    for b in range(Y.shape[0]):
-        _step(_item(tab, b), Y[b], U1[b], U2[b], dt, decay[b], mean_factor[b], out[b])
-        if active[b] and out[b, IX] >= x_stop and Y[b, IX] < x_stop:
-            t_stop[b] = t + (x_stop - Y[b, IX]) / (out[b, IX] - Y[b, IX]) * dt
-            active[b] = False
-        n_active += active[b]
-        if bad < 0 and not np.all(np.isfinite(out[b])):
-            bad = b
-    return n_active, bad
+def _compile_kernels(stamp: str):
+    """The kernels over the batch, compiled (or loaded from numba's cache) at import; `stamp`
+    (`source_stamp` of the modules whose functions they compile) keys that cache."""
+
+    @njit(types.void(ROWS, ROWS, VALUES, VALUES), cache=True, error_model="numpy")
+    def modes_kernel(tab, Y, s1, s2):
+        """`_modes` of every item at the state Y (B, 9), into s1, s2."""
+        _ = stamp  # in numba's cache key
+        for b in range(Y.shape[0]):
+            s1[b], s2[b] = _modes(_item(tab, b), Y[b, IV], Y[b, IOM], Y[b, II1], Y[b, II2])
+
+    @njit(types.UniTuple(int64, 2)(ROWS, ROWS, VALUES, VALUES, VALUES, VALUES, float64, float64, float64,
+                                   boolean[::1], VALUES, ROWS), cache=True, error_model="numpy")
+    def step_kernel(tab, Y, U1, U2, decay, mean_factor, dt, t, x_stop, active, t_stop, out):
+        """One step of every item (`_step`) from Y into `out`, and the x_stop crossings (`active`,
+        `t_stop`, updated in place). Returns (items still active, first item with a non-finite new
+        state or -1)."""
+        _ = stamp  # in numba's cache key
+        n_active, bad = 0, -1
+        for b in range(Y.shape[0]):
+            _step(_item(tab, b), Y[b], U1[b], U2[b], dt, decay[b], mean_factor[b], out[b])
+            if active[b] and out[b, IX] >= x_stop and Y[b, IX] < x_stop:
+                t_stop[b] = t + (x_stop - Y[b, IX]) / (out[b, IX] - Y[b, IX]) * dt
+                active[b] = False
+            n_active += active[b]
+            if bad < 0:
+                for j in range(out.shape[1]):
+                    if not math.isfinite(out[b, j]):
+                        bad = b
+        return n_active, bad
+
+    return modes_kernel, step_kernel
+
+
+_modes_kernel, _step_kernel = _compile_kernels(source_stamp(eq, dynamics, arrays))

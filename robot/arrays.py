@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
+from pathlib import Path as FsPath
+
 import numpy as np
 from numba.extending import register_jitable
 
@@ -24,3 +27,15 @@ def compilable(fn):
     formula), with NumPy's float error model (x / 0 gives inf, not an exception). In Python the
     function is returned unchanged."""
     return register_jitable(error_model="numpy")(fn)
+
+
+def source_stamp(*modules) -> str:
+    """A hash of the source files of `modules`, to key a numba kernel's on-disk cache on the code it
+    calls. numba's cache checks only the kernel's own file (and its bytecode and closure
+    variables), not the files of the functions compiled into it: a kernel made in a closure that
+    refers to this stamp is recompiled when one of those files changes, instead of running stale
+    machine code."""
+    h = hashlib.sha256()
+    for m in modules:
+        h.update(FsPath(m.__file__).read_bytes())
+    return h.hexdigest()

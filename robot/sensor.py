@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import float64, njit, types
 
-from robot.arrays import float_arrays
+from robot import path as path_module
+from robot.arrays import compilable, float_arrays, source_stamp
 from robot.params import Params
 from robot.path import TABLES, Path, bar_offset_kernel
 from robot.results import Event
@@ -76,11 +77,12 @@ def read_scalar(p: Params, path: Path, x: float, y: float, psi: float,
     return read_kernel(lines, arcs, x, y, psi, p.sensor_distance, p.sensor_halfwidth, float(last_sign))
 
 
-@njit(types.UniTuple(float64, 4)(*TABLES, float64, float64, float64, float64, float64, float64), cache=True)
-def read_kernel(lines, arcs, x, y, psi, distance, halfwidth, last_sign):
-    """`read_vectorised` for one pose, compiled: the bar's midpoint C5 at `distance` ahead of A,
-    the nearest crossing along the bar (y1), saturated at +-halfwidth (the side of `last_sign`
-    if the bar's line misses the path)."""
+@compilable
+def read_one(lines, arcs, x, y, psi, distance, halfwidth, last_sign):
+    """`read_vectorised` for one pose, in floats (compiled into `read_kernel` and
+    `read_batch_kernel`): the bar's midpoint C5 at `distance` ahead of A, the nearest crossing
+    along the bar (y1), saturated at +-halfwidth (the side of `last_sign` if the bar's line
+    misses the path)."""
     c, s = math.cos(psi), math.sin(psi)
     sx, sy = x + distance * c, y + distance * s  # `sensor_point`
     raw = bar_offset_kernel(lines, arcs, sx, sy, -s, c)
@@ -95,17 +97,33 @@ def read_kernel(lines, arcs, x, y, psi, distance, halfwidth, last_sign):
 BATCH = float64[:]  # one value per pose (any layout: the state's columns are strided views)
 
 
-@njit(types.void(*TABLES, BATCH, BATCH, BATCH, BATCH, BATCH, BATCH, BATCH, BATCH, BATCH, BATCH), cache=True)
-def read_batch_kernel(lines, arcs, x, y, psi, distance, halfwidth, last_sign, Delta, raw, sx, sy):
-    """`read_kernel` for each pose of a batch, into the arrays Delta, raw, sx, sy."""
-    for b in range(x.shape[0]):
-        Delta[b], raw[b], sx[b], sy[b] = read_kernel(lines, arcs, x[b], y[b], psi[b], distance[b],
-                                                     halfwidth[b], last_sign[b])
+def _compile_kernels(stamp: str):
+    """`read_one` compiled for one pose and for a batch (or loaded from numba's cache) at import;
+    `stamp` (`source_stamp` of robot.path, whose `bar_offset_kernel` they compile in) keys the cache."""
+
+    @njit(types.UniTuple(float64, 4)(*TABLES, float64, float64, float64, float64, float64, float64), cache=True)
+    def read_kernel(lines, arcs, x, y, psi, distance, halfwidth, last_sign):
+        """`read_one`, compiled: (Delta, Delta_raw, sensor_x, sensor_y) for one pose."""
+        _ = stamp  # in numba's cache key
+        return read_one(lines, arcs, x, y, psi, distance, halfwidth, last_sign)
+
+    @njit(types.void(*TABLES, BATCH, BATCH, BATCH, BATCH, BATCH, BATCH, BATCH, BATCH, BATCH, BATCH), cache=True)
+    def read_batch_kernel(lines, arcs, x, y, psi, distance, halfwidth, last_sign, Delta, raw, sx, sy):
+        """`read_one` for each pose of a batch, into the arrays Delta, raw, sx, sy."""
+        _ = stamp  # in numba's cache key
+        for b in range(x.shape[0]):
+            Delta[b], raw[b], sx[b], sy[b] = read_one(lines, arcs, x[b], y[b], psi[b], distance[b],
+                                                      halfwidth[b], last_sign[b])
+
+    return read_kernel, read_batch_kernel
+
+
+read_kernel, read_batch_kernel = _compile_kernels(source_stamp(path_module))
 
 
 def read_batch(p: Params, path: Path, x, y, psi, last_sign=1.0) -> Reading:
     """`read_vectorised` for a batch of poses (1-D arrays, `p` a batch of parameter sets or one),
-    compiled: `read_kernel` per pose (``tests/test_bench.py`` checks it equals the vectorised path)."""
+    compiled: `read_one` per pose (``tests/test_bench.py`` checks it equals the vectorised path)."""
     x, y, psi = (v if type(v) is np.ndarray and v.dtype == np.float64 and v.ndim == 1 else
                  np.array(v, float).reshape(-1) for v in (x, y, psi))
     n = x.shape[0]

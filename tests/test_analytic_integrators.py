@@ -166,3 +166,14 @@ def test_symmetric_start_releases_both_wheels_together(paper, delta):
     assert len(switches) == (0 if delta == 0 else 2)
     assert len({e.t_s for e in switches}) <= 1
     assert np.max(np.abs(r["Omega_rad_s"])) < 1e-12
+
+
+def test_batched_item_does_not_depend_on_its_batch(paper):
+    """An item's run is the same, bit for bit, alone or in a batch of other parameter sets (each
+    item is stepped on its own; only the logged columns are made batch-wide)."""
+    others = [paper.replace(delta=0.003, U0=4.0), paper.replace(U0=2.5)]
+    sc = get("s-curve")
+    alone = simulate_batch([paper], sc, duration_s=1.5)
+    together = simulate_batch(others + [paper], sc, duration_s=1.5)
+    for c, v in alone.columns.items():
+        np.testing.assert_array_equal(together.columns[c][2], v[0], err_msg=c)

@@ -5,12 +5,16 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
-from analytic import dynamics
+from analytic import batched, dynamics
+from analytic import equations as eq
 from analytic.batched import ParamBatch
+from analytic.model import II1, II2, IOM, IPHI1, IPHI2, IPSI, IV, IX, IY
 from diffdrive import bench, bench_models
 from diffdrive.bench_common import entry
 from robot import controller, sensor
+from robot.arrays import source_stamp
 from robot.params import Params
 from robot.path import Path, s_curve
 
@@ -145,3 +149,158 @@ def test_table_shows_the_engine_and_map_rows():
     table = format_table(rows)
     assert "drake_runner_vs_bare" in table and ">= 0.8" in table and "NO" in table
     assert "180 /min (2 jobs)" in table and "2-worker LocalCluster" in table and "yes" in table
+
+
+# ---- the batched integrator's compiled kernels -----------------------------------------------------
+def _numpy_modes(p, V, Om, i1, i2):
+    """The NumPy `_modes` the compiled one replaced (as it was), the oracle of the tests below."""
+    s = []
+    for w in (V + p.l * Om, V - p.l * Om):
+        sk = np.where(np.abs(w) > dynamics.REST_SPEED, np.sign(w), 0.0)
+        s.append(np.where((sk == 0) & (p.delta == 0), 1.0, sk))
+    s1, s2 = s
+    for _ in range(2):
+        rest1, rest2 = s1 == 0, s2 == 0
+        if not (rest1.any() or rest2.any()):
+            break
+        inst = dynamics.solve(p, V, Om, i1, i2, s1, s2)
+        s1 = np.where(rest1 & (np.abs(inst.Mfr1) > eq.stick_threshold(p, inst.N1)), -np.sign(inst.Mfr1), s1)
+        s2 = np.where(rest2 & (np.abs(inst.Mfr2) > eq.stick_threshold(p, inst.N2)), -np.sign(inst.Mfr2), s2)
+    return s1, s2
+
+
+def _numpy_step(p, Y, U1, U2, dt, decay, mean_factor):
+    """The NumPy `_step` the compiled one replaced (as it was)."""
+    V, Om = Y[:, IV], Y[:, IOM]
+    e1, e2 = eq.back_emf(p, V, Om)
+    i_new, i_mean = [], []
+    for i, U, e in ((Y[:, II1], U1, e1), (Y[:, II2], U2, e2)):
+        i_ss = (U - e) / p.R
+        i_new.append(i_ss + (i - i_ss) * decay)
+        i_mean.append(i_ss + (i - i_ss) * mean_factor)
+    s1, s2 = _numpy_modes(p, V, Om, i_mean[0], i_mean[1])
+
+    def acc(V, Om):
+        inst = dynamics.solve(p, V, Om, i_mean[0], i_mean[1], s1, s2)
+        return inst.Vdot, inst.Omegadot
+
+    a1, b1 = acc(V, Om)
+    a2, b2 = acc(V + dt * a1, Om + dt * b1)
+    V_new, Om_new = V + 0.5 * dt * (a1 + a2), Om + 0.5 * dt * (b1 + b2)
+    w1_old, w2_old = V + p.l * Om, V - p.l * Om
+    w1, w2 = V_new + p.l * Om_new, V_new - p.l * Om_new
+    w1 = np.where(s1 * w1 <= 0, 0.0, w1)
+    w2 = np.where(s2 * w2 <= 0, 0.0, w2)
+    V_new, Om_new = (w1 + w2) / 2, (w1 - w2) / (2 * p.l)
+    out = Y.copy()
+    psi_mid = Y[:, IPSI] + 0.25 * dt * (Om + Om_new)
+    V_mid = 0.5 * (V + V_new)
+    out[:, IX] += dt * V_mid * np.cos(psi_mid)
+    out[:, IY] += dt * V_mid * np.sin(psi_mid)
+    out[:, IPSI] += 0.5 * dt * (Om + Om_new)
+    out[:, IPHI1] += 0.5 * dt * (w1_old + w1) / p.r
+    out[:, IPHI2] += 0.5 * dt * (w2_old + w2) / p.r
+    out[:, IV], out[:, IOM] = V_new, Om_new
+    out[:, II1], out[:, II2] = i_new
+    return out
+
+
+def _kernel_cases(paper, gyro, B=600, seed=3):
+    """A batch (delta varied, some 0) and states with wheels rolling both ways and at rest (one or
+    both), currents and voltages that hold some resting wheels and break others free."""
+    rng = np.random.default_rng(seed)
+    p = ParamBatch([paper.replace(gyroscopic=gyro, delta=paper.delta * rng.choice([0.0, 1.0, 3.0, 20.0]),
+                                  U0=rng.uniform(2, 8)) for _ in range(B)])
+    Y = np.zeros((B, 9))
+    Y[:, :5] = rng.uniform(-3, 3, (B, 5))
+    w1, w2 = rng.uniform(-2, 2, B), rng.uniform(-2, 2, B)
+    w1[rng.random(B) < 0.3] = 0.0  # wheel 1 at rest
+    w2[rng.random(B) < 0.3] = 0.0
+    Y[:, IV], Y[:, IOM] = (w1 + w2) / 2, (w1 - w2) / (2 * paper.l)
+    Y[:, II1], Y[:, II2] = rng.uniform(-0.5, 0.5, (2, B)) * rng.choice([0.01, 1.0, 10.0], (2, B))
+    U1, U2 = rng.uniform(-6, 6, (2, B)) * rng.choice([0.0, 0.01, 1.0], (2, B))
+    return p, Y, U1, U2
+
+
+@pytest.mark.parametrize("gyro", ["as_printed", "consistent"])
+def test_compiled_solve_equals_solve(paper, gyro):
+    """`dynamics.solve_one` (compiled in the kernels, and as plain Python) gives `solve`'s numbers
+    bit for bit, in every mode combination."""
+    p, Y, _, _ = _kernel_cases(paper, gyro)
+    rng = np.random.default_rng(4)
+    s1, s2 = rng.choice([-1.0, 0.0, 1.0], (2, len(p)))
+    args = (Y[:, IV], Y[:, IOM], Y[:, II1], Y[:, II2], s1, s2)
+    ref = dynamics.solve(p, *args)
+    table = batched._kernel_table(p)
+    compiled = _solve_all(table, *(np.ascontiguousarray(a) for a in args))
+    for j, f in enumerate(("Vdot", "Omegadot", "Mfr1", "Mfr2", "N1", "N2")):
+        np.testing.assert_array_equal(compiled[j], getattr(ref, f), err_msg=f)
+    for b in range(0, len(p), 37):  # the same source run by Python
+        one = dynamics.solve_one(batched.Item(*table[b]), *(float(a[b]) for a in args))
+        assert one == tuple(float(getattr(ref, f)[b]) for f in ("Vdot", "Omegadot", "Mfr1", "Mfr2", "N1", "N2"))
+
+
+@njit(cache=False)
+def _solve_all(table, V, Om, i1, i2, s1, s2):
+    out = np.empty((6, V.shape[0]))
+    for b in range(V.shape[0]):
+        out[:, b] = dynamics.solve_one(batched._item(table, b), V[b], Om[b], i1[b], i2[b], s1[b], s2[b])
+    return out
+
+
+@pytest.mark.parametrize("gyro", ["as_printed", "consistent"])
+def test_compiled_step_equals_numpy_step(paper, gyro):
+    """The batched integrator's compiled modes and step give the NumPy code they replaced bit for
+    bit, and the x_stop crossing and the non-finite check work per item."""
+    p, Y, U1, U2 = _kernel_cases(paper, gyro)
+    B, dt = len(p), 1e-3
+    decay = np.exp(-p.R * dt / p.L)
+    mean_factor = (1.0 - decay) * p.L / (p.R * dt)
+    s1, s2 = np.empty(B), np.empty(B)
+    table = batched._kernel_table(p)
+    batched._modes_kernel(table, Y, s1, s2)
+    r1, r2 = _numpy_modes(p, Y[:, IV], Y[:, IOM], Y[:, II1], Y[:, II2])
+    np.testing.assert_array_equal(s1, r1) and np.testing.assert_array_equal(s2, r2)
+    assert {-1.0, 0.0, 1.0} <= set(s1) and {-1.0, 0.0, 1.0} <= set(s2)  # every mode is covered
+    ref = _numpy_step(p, Y, U1, U2, dt, decay, mean_factor)
+    out, active, t_stop = np.empty_like(Y), np.ones(B, bool), np.full(B, np.nan)
+    k = int(np.argmax(ref[:, IX] - Y[:, IX]))  # an item that moves ahead: its step crosses x_stop
+    x_stop = float(0.5 * (Y[k, IX] + ref[k, IX]))
+    n_active, bad = batched._step_kernel(table, Y, U1, U2, np.full(B, decay), np.full(B, mean_factor), dt, 0.5,
+                                         x_stop, active, t_stop, out)
+    np.testing.assert_array_equal(out, ref)
+    crossed = (ref[:, IX] >= x_stop) & (Y[:, IX] < x_stop)
+    assert crossed.any() and bad == -1 and n_active == B - crossed.sum()
+    np.testing.assert_array_equal(active, ~crossed)
+    frac = (x_stop - Y[:, IX]) / np.where(crossed, ref[:, IX] - Y[:, IX], 1.0)
+    np.testing.assert_array_equal(t_stop, np.where(crossed, 0.5 + frac * dt, np.nan))
+    Y[7, II1] = np.nan
+    assert batched._step_kernel(table, Y, U1, U2, np.full(B, decay), np.full(B, mean_factor), dt, 0.5,
+                                math.nan, np.ones(B, bool), t_stop, out) == (B, 7)
+
+
+@pytest.mark.parametrize("path", PATHS, ids=["s", "mirrored", "arc", "polyline"])
+def test_batch_sensor_equals_vectorised(paper, path):
+    """`sensor.read_batch` (compiled, one pose after the other) gives the vectorised reading bit for
+    bit, also with the sensor's geometry varied across the batch and strided pose columns."""
+    x, y, psi, last = _poses(3000, seed=5)
+    Y = np.stack([x, y, psi], -1)  # the integrator's layout: the poses are strided columns
+    p = ParamBatch([paper.replace(sensor_distance=d) for d in np.linspace(1.0, 3.0, len(x))])
+    for q in (paper, p):
+        vec = sensor.read_vectorised(q, path, Y[:, 0], Y[:, 1], Y[:, 2], last)
+        bat = sensor.read_batch(q, path, Y[:, 0], Y[:, 1], Y[:, 2], last)
+        for f in ("Delta", "Delta_raw", "sensor_x", "sensor_y"):
+            np.testing.assert_array_equal(getattr(bat, f), getattr(vec, f), err_msg=f)
+    assert np.isnan(vec.Delta_raw).any() and vec.lost.sum() > 100
+
+
+def test_source_stamp_follows_the_compiled_modules(tmp_path):
+    """The kernels' cache key changes with the source of the modules they compile in."""
+    import types
+
+    f = tmp_path / "m.py"
+    f.write_text("x = 1\n")
+    mod = types.SimpleNamespace(__file__=str(f))
+    a = source_stamp(mod)
+    f.write_text("x = 2\n")
+    assert source_stamp(mod) != a and len(a) == 64
