@@ -69,10 +69,14 @@ class Simulation:
         self._gf_port = self.plant.get_applied_generalized_force_input_port()
         self._cr_port = self.plant.get_contact_results_output_port()
         self.nq, self.nv = self.plant.num_positions(), self.plant.num_velocities()
-        self._xd = np.zeros(4)
-        self._gf = np.zeros(self.nv)
-        self._xd_port.FixValue(self.pc, self._xd)
-        self._gf_port.FixValue(self.pc, self._gf)
+        # the two input ports are fixed once; every tick writes into the fixed values (announcing the
+        # change to Drake's caches first, `_write_inputs`), never FixValue again: that would free the
+        # values these views point into
+        self._xd_fixed = self._xd_port.FixValue(self.pc, np.zeros(4))
+        self._gf_fixed = self._gf_port.FixValue(self.pc, np.zeros(self.nv))
+        self._xd = self._xd_fixed.GetMutableData().get_mutable_value().get_mutable_value()
+        self._gf = self._gf_fixed.GetMutableData().get_mutable_value().get_mutable_value()
+        self._U_held = (0.0, 0.0)
         r = self.robot
         self._wq, self._wv = r.wheel_q, r.wheel_v
         self._wheel_index = (int(r.wheels[0].index()), int(r.wheels[1].index()))
@@ -151,29 +155,43 @@ class Simulation:
         return (-self._delta * max(N1, 0.0) * math.tanh(w1 / self._eps),
                 -self._delta * max(N2, 0.0) * math.tanh(w2 / self._eps))
 
+    def hold(self, U1: float, U2: float) -> None:
+        """Hold the motors' desired wheel speeds U_k / (n c) (Kp = 0: the angles are unused) from now on."""
+        if U1 != self._U_held[0] or U2 != self._U_held[1] or U1 == 0.0 or U2 == 0.0:  # 0.0 or -0.0: write
+            self._xd_fixed.GetMutableData()  # tells Drake's caches the value changes (before the write)
+            self._xd[2], self._xd[3] = U1 / self._nc, U2 / self._nc
+            self._U_held = (U1, U2)
+
+    def _write_inputs(self, U1: float, U2: float, x: np.ndarray) -> tuple[float, float]:
+        """Hold (U1, U2) and the rolling torques of state `x` (the tick's start) for the next step(s);
+        returns the torques. The chassis gets the joint torques' reaction back: the couple's
+        reaction is the floor's."""
+        tau1, tau2 = self.rolling_torques(x)
+        self.hold(U1, U2)
+        quat = x[self._cq:self._cq + 4]
+        s = math.sqrt(float(quat @ quat))  # Drake's state quaternion is off unit norm (numpy's dot: as before)
+        cq = self._cq
+        qw, qx, qy, qz = float(x[cq]) / s, float(x[cq + 1]) / s, float(x[cq + 2]) / s, float(x[cq + 3]) / s
+        tt = tau1 + tau2  # about the chassis' y1 axis (R_WC[:, 1]), world frame
+        self._gf_fixed.GetMutableData()  # announce the change, then write
+        gf, c = self._gf, self._cv
+        gf[self._wv[0]], gf[self._wv[1]] = tau1, tau2
+        gf[c], gf[c + 1], gf[c + 2] = (tt * (2 * (qx * qy - qw * qz)), tt * (1 - 2 * (qx * qx + qz * qz)),
+                                       tt * (2 * (qy * qz + qw * qx)))
+        return tau1, tau2
+
     def tick(self, U1: float, U2: float, log: np.ndarray | None = None, t_log: float | None = None,
              x: np.ndarray | None = None) -> None:
-        """Hold (U1, U2) and the rolling torques for one control period.
+        """Hold (U1, U2) and the rolling torques for one control period (the general path; runs use
+        `drake_model.ticker`, the same ticks driven from the Simulator's monitor).
 
         log: a raw row to fill: the state at the tick's start, the state at its end, the inputs
         held, and the contact results of the tick's last step. t_log: the row's time. x: the
         state now if the caller has it (`state()`)."""
         if x is None:
             x = self.state()
-        tau1, tau2 = self.rolling_torques(x)
+        tau1, tau2 = self._write_inputs(U1, U2, x)
         self._last_tau = (tau1, tau2)
-        nc = self._nc
-        self._xd[2], self._xd[3] = U1 / nc, U2 / nc  # desired wheel speeds; Kp = 0: angles unused
-        self._xd_port.FixValue(self.pc, self._xd)
-        gf = self._gf
-        gf[self._wv[0]], gf[self._wv[1]] = tau1, tau2
-        # the joint torques' reaction on the chassis, given back: the couple's reaction is the floor's
-        quat = x[self._cq:self._cq + 4]
-        qw, qx, qy, qz = quat / math.sqrt(float(quat @ quat))  # Drake's state quaternion is off unit norm
-        y1 = (2 * (qx * qy - qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz + qw * qx))  # R_WC[:, 1]
-        c = self._cv
-        gf[c], gf[c + 1], gf[c + 2] = ((tau1 + tau2) * y1[0], (tau1 + tau2) * y1[1], (tau1 + tau2) * y1[2])
-        self._gf_port.FixValue(self.pc, gf)
         t_end = self.t0 + (self.steps + self.nstep) * self.s.time_step
         try:
             self.simulator.AdvanceTo(t_end)
