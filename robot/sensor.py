@@ -135,6 +135,8 @@ def read_batch(p: Params, path: Path, x, y, psi, last_sign=1.0) -> Reading:
 
 
 def _per_pose(v, n: int) -> np.ndarray:
+    if type(v) is float:  # a parameter all sets share
+        return np.full(n, v)
     if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (n,):
         return v
     return np.full(n, v, float) if np.ndim(v) == 0 else np.array(np.broadcast_to(v, (n,)), float)
