@@ -40,8 +40,7 @@ def bench_drake(repeats: int, progress=None) -> dict:
         res = run_scenario(p, sc, duration_s=DRAKE_RUN_S)
         runner.append(res.extra["drake"]["steps_per_second"])
         sim = Simulation(p)
-        sim._xd[2:] = p.U0 / (p.n * p.c)
-        sim._xd_port.FixValue(sim.pc, sim._xd)
+        sim.hold(p.U0, p.U0)  # desired speeds U0 / (n c), the rolling torques left at their last value
         t0 = time.perf_counter()
         sim.simulator.AdvanceTo(sim.simulator.get_context().get_time() + DRAKE_RUN_S)
         bare.append(DRAKE_RUN_S / DEFAULT.time_step / (time.perf_counter() - t0))

@@ -21,12 +21,13 @@ import numpy as np
 from drake_model.columns import EXTRA_COLUMNS, columns
 from drake_model.settings import DEFAULT, DrakeSettings
 from drake_model.simulation import Simulation, quat_to_rpy
+from drake_model.ticker import Ticker
 from robot import controller, onsets, sensor
 from robot.errors import UserError
 from robot.params import LOG_RATE_HZ, Params
 from robot.path import Path
 from robot.results import Event, RunResult
-from robot.runs import PROGRESS_EVERY_TICKS, VoltageFn, log_every, open_loop
+from robot.runs import VoltageFn, log_every, open_loop
 from robot.scenarios import Scenario
 
 __all__ = ["EXTRA_COLUMNS", "Simulation", "run", "run_scenario"]  # EXTRA_COLUMNS, Simulation: re-exported
@@ -77,45 +78,28 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
 def _loop(p: Params, sim: Simulation, path: Path, voltages: VoltageFn | None, duration_s: float,
           x_stop: float | None, every: int, progress=None):
     """The control loop: ticks 0 .. n (t = k dt_tick), inputs from the closed loop or `voltages`,
-    a raw row every `every` ticks and at the end. Returns the raw rows, the closed loop's sensor
-    readings per row and how the run ended (None: `x_stop` not reached)."""
+    a raw row every `every` ticks and at the end (driven by `drake_model.ticker.Ticker`). Returns
+    the raw rows, the closed loop's sensor readings per row and how the run ended (None: `x_stop`
+    not reached)."""
     n_ticks = int(math.ceil(duration_s / sim.dt_tick - 1e-9))
-    buf = np.empty((n_ticks // every + 2, sim.nraw))
-    nrow = 0
-    readings = []
-    last_sign = 1.0
-    end_detail = f"t = {duration_s:g} s reached" if x_stop is None else None
-    closed = voltages is None
     xq = sim._cq + 4  # index of A's x in the positions
-    for k in range(n_ticks + 1):
-        t = k * sim.dt_tick  # exact tick times for the inputs (voltage steps land on their tick)
-        if progress is not None and k % PROGRESS_EVERY_TICKS == 0:
-            progress(t, duration_s, steps=sim.steps)
-        x = sim.state()
-        last = k == n_ticks
-        if x_stop is not None and x[xq] >= x_stop:
-            end_detail = f"x of A = {x[xq]:.4f} m >= x_stop = {x_stop:g} m"
-            last = True
-        if closed:
-            psi = float(quat_to_rpy(x[sim._cq:sim._cq + 4])[2])
-            Delta, raw, sx, sy = sensor.read_scalar(p, path, float(x[xq]), float(x[xq + 1]), psi, last_sign)
-            rd = (Delta, sx, sy, sensor.lost_scalar(Delta, raw))
-            if Delta != 0:
-                last_sign = math.copysign(1.0, Delta)
-            U1, U2 = controller.voltages(p, float(Delta))  # eq. (9), its float path
-        else:
-            rd = None
-            U1, U2 = open_loop(p, voltages, t)
-        if k % every == 0 or last:
-            # the last row too is a full tick: its forces are those of the step from its state
-            readings.append(rd)
-            sim.tick(U1, U2, buf[nrow], t, x)
-            nrow += 1
-        else:
-            sim.tick(U1, U2, x=x)
-        if last:
-            break
-    return buf[:nrow], readings, end_detail
+    last_sign = 1.0
+
+    def closed_loop(k: int, t: float, x: np.ndarray):
+        nonlocal last_sign
+        psi = float(quat_to_rpy(x[sim._cq:sim._cq + 4])[2])
+        Delta, raw, sx, sy = sensor.read_scalar(p, path, float(x[xq]), float(x[xq + 1]), psi, last_sign)
+        if Delta != 0:
+            last_sign = math.copysign(1.0, Delta)
+        U1, U2 = controller.voltages(p, float(Delta))  # eq. (9), its float path
+        return U1, U2, (Delta, sx, sy, sensor.lost_scalar(Delta, raw))
+
+    def open_loop_inputs(k: int, t: float, x: np.ndarray):
+        U1, U2 = open_loop(p, voltages, t)
+        return U1, U2, None
+
+    inputs = closed_loop if voltages is None else open_loop_inputs
+    return Ticker(sim, n_ticks, every, inputs, duration_s, x_stop, progress).run()
 
 
 def _drake_version() -> str | None:

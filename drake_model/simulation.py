@@ -216,9 +216,11 @@ class Simulation:
         if self._ticks_to_check <= 0:
             self.check()
 
-    def check(self) -> None:
-        """Raise UserError on a NaN or an exploding state (run every CHECK_EVERY_TICKS ticks)."""
-        x = self.state()
+    def check(self, x: np.ndarray | None = None) -> None:
+        """Raise UserError on a NaN or an exploding state (run every CHECK_EVERY_TICKS ticks); x: the
+        state now if the caller has it."""
+        if x is None:
+            x = self.state()
         v = x[self.nq:]
         z = float(x[self._cq + 6])
         vmax = float(np.max(np.abs(v)))

@@ -477,8 +477,7 @@ def test_report_speed(p):
         s = DEFAULT.replace(discrete_contact_approximation=approx)
         r = run_scenario(p, scenarios.get("straight"), duration_s=10.0, settings=s)
         sim = Simulation(p, settings=s)
-        sim._xd[2:] = p.U0 / (p.n * p.c)
-        sim._xd_port.FixValue(sim.pc, sim._xd)
+        sim.hold(p.U0, p.U0)
         t0 = time.perf_counter()
         sim.simulator.AdvanceTo(10.0)
         bare = time.perf_counter() - t0
