@@ -36,7 +36,13 @@ import mujoco
 import numpy as np
 from mujoco.introspect import ast_nodes, structs
 from numba import boolean, float64, int32, int64, njit, types, uint64, uintp
+from numba.extending import register_jitable
 
+from robot import arrays as arrays_module
+from robot import controller as controller_module
+from robot import path as path_module
+from robot import sensor as sensor_module
+from robot.arrays import source_stamp
 from robot.controller import voltages_kernel
 from robot.errors import UserError
 from robot.path import TABLES
@@ -159,10 +165,9 @@ def rolling_torques(mode, fl, dof0, dof1, efc_field, scratch, sd, c0, c1, xmat, 
     return 0.0, 0.0
 
 
-@njit(types.Tuple((float64, float64, float64, boolean))(float64[::1], *TABLES, float64, float64, float64), cache=True)
-def reading(qpos, lines, arcs, distance, halfwidth, last_sign):
-    """`robot.sensor.read_kernel` at A's pose in MuJoCo's qpos (x, y, z, quaternion w x y z):
-    (Delta, sensor x, sensor y, line lost)."""
+@register_jitable
+def _reading(qpos, lines, arcs, distance, halfwidth, last_sign):
+    """The body of `reading`."""
     w, x, y, z = qpos[3], qpos[4], qpos[5], qpos[6]
     psi = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))  # the yaw of `simulation.quat_to_rpy`
     Delta, raw, sx, sy = read_kernel(lines, arcs, qpos[0], qpos[1], psi, distance, halfwidth, last_sign)
@@ -174,15 +179,16 @@ def _put_reading(readings, i, Delta, sx, sy, lost):
     readings[i, 0], readings[i, 1], readings[i, 2], readings[i, 3] = Delta, sx, sy, 1.0 if lost else 0.0
 
 
+_READING = types.Tuple((float64, float64, float64, boolean))(float64[::1], *TABLES, float64, float64, float64)
 _ADVANCE = types.UniTuple(int64, 2)(
     uintp, uintp, int64, int64, float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[::1], int64[::1],
     float64[::1], int64[::1], float64[::1], float64[::1], float64[::1], float64[::1], float64[::1], float64[::1],
     int32[:], uint64[::1], float64[::1], *TABLES)
 
 
-@njit(_ADVANCE, cache=True)
-def advance(ma, da, k0, k1, U, buf, readings, fst, ist, fcfg, icfg, qpos, qvel, ctrl, sd, fl, xmat, warnings,
-            efc_field, scratch, lines, arcs):
+@register_jitable
+def _advance(ma, da, k0, k1, U, buf, readings, fst, ist, fcfg, icfg, qpos, qvel, ctrl, sd, fl, xmat, warnings,
+             efc_field, scratch, lines, arcs):
     """Ticks k0 .. k1 - 1 of a run (t = k dt_tick + t_offset): see the module docstring. U: the
     open-loop voltages of these ticks (rows k - k0), unused in the closed loop; buf / readings: the
     run's raw log rows and the closed loop's readings (Delta, sensor x, sensor y, lost), filled at
@@ -201,11 +207,11 @@ def advance(ma, da, k0, k1, U, buf, readings, fst, ist, fcfg, icfg, qpos, qvel, 
         t = k * dt_tick + t_offset
         if qpos[0] >= x_stop:  # x_stop NaN: never
             if record and closed:
-                Delta, sx, sy, lost = reading(qpos, lines, arcs, fcfg[F_DISTANCE], fcfg[F_HALFWIDTH], fst[S_LAST_SIGN])
+                Delta, sx, sy, lost = _reading(qpos, lines, arcs, fcfg[F_DISTANCE], fcfg[F_HALFWIDTH], fst[S_LAST_SIGN])
                 _put_reading(readings, ist[S_NROW], Delta, sx, sy, lost)
             return X_STOP, k
         if closed:
-            Delta, sx, sy, lost = reading(qpos, lines, arcs, fcfg[F_DISTANCE], fcfg[F_HALFWIDTH], fst[S_LAST_SIGN])
+            Delta, sx, sy, lost = _reading(qpos, lines, arcs, fcfg[F_DISTANCE], fcfg[F_HALFWIDTH], fst[S_LAST_SIGN])
             if Delta != 0:
                 fst[S_LAST_SIGN] = math.copysign(1.0, Delta)
             U1, U2 = voltages_kernel(fcfg[F_U0], fcfg[F_K], fcfg[F_U_MAX], Delta)  # eq. (9)
@@ -251,3 +257,28 @@ def advance(ma, da, k0, k1, U, buf, readings, fst, ist, fcfg, icfg, qpos, qvel, 
                                                        xmat, chassis)
     return DONE, k1
 
+
+def _compile_kernels(stamp: str):
+    """`_reading` and `_advance` compiled (or loaded from numba's disk cache) at import. numba's
+    cache checks only this file, not those of the functions compiled in (the sensor, robot.path,
+    eq. (9), robot.arrays): `stamp`, their `source_stamp`, is in the cache key, so an edit there recompiles."""
+
+    @njit(_READING, cache=True)
+    def reading(qpos, lines, arcs, distance, halfwidth, last_sign):
+        """`robot.sensor.read_kernel` at A's pose in MuJoCo's qpos (x, y, z, quaternion w x y z):
+        (Delta, sensor x, sensor y, line lost)."""
+        _ = stamp  # in numba's cache key
+        return _reading(qpos, lines, arcs, distance, halfwidth, last_sign)
+
+    @njit(_ADVANCE, cache=True)
+    def advance(ma, da, k0, k1, U, buf, readings, fst, ist, fcfg, icfg, qpos, qvel, ctrl, sd, fl, xmat, warnings,
+                efc_field, scratch, lines, arcs):
+        """`_advance`, compiled."""
+        _ = stamp  # in numba's cache key
+        return _advance(ma, da, k0, k1, U, buf, readings, fst, ist, fcfg, icfg, qpos, qvel, ctrl, sd, fl, xmat,
+                        warnings, efc_field, scratch, lines, arcs)
+
+    return reading, advance
+
+
+reading, advance = _compile_kernels(source_stamp(arrays_module, controller_module, path_module, sensor_module))
