@@ -148,8 +148,9 @@ class Simulation:
         return N1, N2
 
     # ---- stepping ------------------------------------------------------------------------------
-    def rolling_torques(self, x: np.ndarray) -> tuple[float, float]:
-        """-delta N_k tanh(phidot_k / eps) (N m) with N_k of the last step and phidot_k from `x`."""
+    def rolling_torques(self, x) -> tuple[float, float]:
+        """-delta N_k tanh(phidot_k / eps) (N m) with N_k of the last step and phidot_k from the state
+        `x` (an array, or its list)."""
         N1, N2 = self._last_N
         w1, w2 = float(x[self.nq + self._wv[0]]), float(x[self.nq + self._wv[1]])
         return (-self._delta * max(N1, 0.0) * math.tanh(w1 / self._eps),
@@ -162,16 +163,18 @@ class Simulation:
             self._xd[2], self._xd[3] = U1 / self._nc, U2 / self._nc
             self._U_held = (U1, U2)
 
-    def _write_inputs(self, U1: float, U2: float, x: np.ndarray) -> tuple[float, float]:
-        """Hold (U1, U2) and the rolling torques of state `x` (the tick's start) for the next step(s);
-        returns the torques. The chassis gets the joint torques' reaction back: the couple's
-        reaction is the floor's."""
-        tau1, tau2 = self.rolling_torques(x)
+    def _write_inputs(self, U1: float, U2: float, x: np.ndarray, xl: list | None = None) -> tuple[float, float]:
+        """Hold (U1, U2) and the rolling torques of state `x` (the tick's start; xl: ``x.tolist()`` if
+        the caller has it) for the next step(s); returns the torques. The chassis gets the joint
+        torques' reaction back: the couple's reaction is the floor's."""
+        if xl is None:
+            xl = x.tolist()
+        tau1, tau2 = self.rolling_torques(xl)
         self.hold(U1, U2)
-        quat = x[self._cq:self._cq + 4]
-        s = math.sqrt(float(quat @ quat))  # Drake's state quaternion is off unit norm (numpy's dot: as before)
         cq = self._cq
-        qw, qx, qy, qz = float(x[cq]) / s, float(x[cq + 1]) / s, float(x[cq + 2]) / s, float(x[cq + 3]) / s
+        quat = x[cq:cq + 4]
+        s = math.sqrt(float(quat @ quat))  # Drake's state quaternion is off unit norm (numpy's dot: as before)
+        qw, qx, qy, qz = xl[cq] / s, xl[cq + 1] / s, xl[cq + 2] / s, xl[cq + 3] / s
         tt = tau1 + tau2  # about the chassis' y1 axis (R_WC[:, 1]), world frame
         self._gf_fixed.GetMutableData()  # announce the change, then write
         gf, c = self._gf, self._cv
@@ -221,15 +224,15 @@ class Simulation:
         state now if the caller has it."""
         if x is None:
             x = self.state()
-        v = x[self.nq:]
-        z = float(x[self._cq + 6])
-        vmax = float(np.max(np.abs(v)))
-        if not (np.isfinite(x).all() and vmax <= self._max_speed and Z_A_BAND[0] < z < Z_A_BAND[1]
-                and all(math.isfinite(n) for n in self._last_N)):
+        xl = x.tolist()  # Python floats: the passing case (every check but the last) stays cheap
+        z = xl[self._cq + 6]
+        finite = all(map(math.isfinite, xl)) and all(map(math.isfinite, self._last_N))
+        if not (finite and max(map(abs, xl[self.nq:])) <= self._max_speed and Z_A_BAND[0] < z < Z_A_BAND[1]):
+            vmax = float(np.max(np.abs(x[self.nq:])))
             t = self.steps * self.s.time_step
             where = (f"Drake run failed between t = {self._checked_t:.6f} s and t = {t:.6f} s (the state "
                      f"checks at these times passed and failed{', while settling' if self.settling else ''})")
-            if not np.isfinite(x).all() or not all(math.isfinite(n) for n in self._last_N):
+            if not finite:
                 raise UserError(f"{where}: NaN in the state or the contact forces")
             raise UserError(f"{where}: the state exploded (max |v| = {vmax:.3g}, limit {self._max_speed:g}; "
                             f"height of A = {z:.3g} m)")

@@ -38,23 +38,21 @@ class Ticker:
                  x_stop: float | None = None, progress=None):
         self.sim, self.n_ticks, self.every, self.inputs = sim, n_ticks, every, inputs
         self.duration_s, self.x_stop, self.progress = duration_s, x_stop, progress
-        self.buf = np.empty((n_ticks // every + 2, sim.nraw))
-        self.nrow = 0
+        self.rows: list[list[float]] = []  # raw rows as Python floats (the same doubles), an array at the end
         self.readings: list = []
         self.end_detail = f"t = {duration_s:g} s reached" if x_stop is None else None
         self.k = 0
         self.last = False
-        self.row: np.ndarray | None = None  # the row of the tick under way, if logged
+        self.row: list | None = None  # the logged tick's t | x_k, and its U1 U2 Mroll1 Mroll2
         self._sub = 0  # plant steps of the tick under way
         self._order: tuple | None = None  # ((index, robot is body B) of wheel 1, of wheel 2, of the caster)
         self._error: BaseException | None = None
-        n = sim.nq + sim.nv
-        self._i_end, self._i_in, self._i_cont = 1 + n, 1 + 2 * n, 5 + 2 * n
         self._get_x = lambda: sim.plant.GetPositionsAndVelocities(sim.pc)
 
     def run(self):
         sim = self.sim
-        self._start(self._get_x())
+        x = self._get_x()
+        self._start(x, x.tolist())
         sim.simulator.set_monitor(self._monitor)
         try:
             sim.simulator.AdvanceTo(sim.t0 + (self.n_ticks + 1) * sim.nstep * sim.s.time_step)
@@ -65,52 +63,52 @@ class Ticker:
             raise UserError(f"Drake run failed between t = {t:.6f} s and t = {t + sim.dt_tick:.6f} s: {exc}") from None
         finally:
             sim.simulator.clear_monitor()
-        return self.buf[:self.nrow], self.readings, self.end_detail
+        return np.array(self.rows, dtype=float).reshape(len(self.rows), sim.nraw), self.readings, self.end_detail
 
     def _monitor(self, _context):
+        """Drake calls this after every plant step: ends tick k after its last step, starts tick k + 1."""
         try:
             self._sub += 1
             if self._sub < self.sim.nstep:
                 return None
             self._sub = 0
             x = self._get_x()
-            self._end(x)
+            xl = x.tolist()
+            self._end(x, xl)
             if self.last:
                 return _STOP
             self.k += 1
-            self._start(x)
+            self._start(x, xl)
             return None
         except BaseException as exc:
             self._error = exc
             raise
 
-    def _start(self, x: np.ndarray) -> None:
-        """Tick k's start: x is the state now; the inputs and the rolling torques, held for the tick."""
+    def _start(self, x: np.ndarray, xl: list) -> None:
+        """Tick k's start: x is the state now (xl its list); the inputs and the rolling torques, held
+        for the tick."""
         sim, k = self.sim, self.k
         t = k * sim.dt_tick  # exact tick times for the inputs (voltage steps land on their tick)
         if self.progress is not None and k % PROGRESS_EVERY_TICKS == 0:
             self.progress(t, self.duration_s, steps=sim.steps)
         self.last = k == self.n_ticks
-        xq = sim._cq + 4
-        if self.x_stop is not None and x[xq] >= self.x_stop:
-            self.end_detail = f"x of A = {x[xq]:.4f} m >= x_stop = {self.x_stop:g} m"
+        xA = xl[sim._cq + 4]
+        if self.x_stop is not None and xA >= self.x_stop:
+            self.end_detail = f"x of A = {xA:.4f} m >= x_stop = {self.x_stop:g} m"
             self.last = True
         U1, U2, reading = self.inputs(k, t, x)
-        tau1, tau2 = sim._write_inputs(U1, U2, x)
+        tau1, tau2 = sim._write_inputs(U1, U2, x, xl)
         sim._last_tau = (tau1, tau2)
         if k % self.every == 0 or self.last:  # the last row too is a full tick
             self.readings.append(reading)
-            row = self.row = self.buf[self.nrow]
-            self.nrow += 1
-            row[0] = t
-            row[1:self._i_end] = x
-            row[self._i_in:self._i_cont] = (U1, U2, tau1, tau2)
+            self.row = [t, *xl]
+            self._held = [U1, U2, tau1, tau2]
         else:
             self.row = None
 
-    def _end(self, x: np.ndarray) -> None:
-        """After tick k's last step (x: the state now): the step's contact results, the log row's
-        end, the state check."""
+    def _end(self, x: np.ndarray, xl: list) -> None:
+        """After tick k's last step (x: the state now, xl its list): the step's contact results, the
+        log row, the state check."""
         sim = self.sim
         sim.steps += sim.nstep
         check = sim._ticks_to_check <= 1
@@ -125,24 +123,26 @@ class Ticker:
             else:
                 cont = sim.contacts()
                 sim._last_N = (float(cont[0, 3]), float(cont[1, 3]))
-                row[self._i_cont:] = cont.ravel()
+                self.rows.append(row + xl + self._held + cont.ravel().tolist())
         elif row is None:
             (i1, b1), (i2, b2), _ = order
             f1 = float(cr.point_pair_contact_info(i1).contact_force()[2])
             f2 = float(cr.point_pair_contact_info(i2).contact_force()[2])
             sim._last_N = (0.0 + (f1 if b1 else -f1), 0.0 + (f2 if b2 else -f2))
-        else:
-            block = []
+        else:  # Simulation.contacts' block: found, force on the robot (onto zeros), point, slip speed
+            row += xl
+            row += self._held
             for i, on_b in order:
                 info = cr.point_pair_contact_info(i)
                 F = info.contact_force().tolist()
                 if not on_b:
                     F = [-f for f in F]
-                block += (1.0, 0.0 + F[0], 0.0 + F[1], 0.0 + F[2], *info.contact_point().tolist(), info.slip_speed())
-            row[self._i_cont:] = block
-            sim._last_N = (block[3], block[CONTACT_FIELDS + 3])
-        if row is not None:
-            row[self._i_end:self._i_in] = x
+                row += (1.0, 0.0 + F[0], 0.0 + F[1], 0.0 + F[2])
+                row += info.contact_point().tolist()
+                row.append(info.slip_speed())
+            self.rows.append(row)
+            n = len(row) - 3 * CONTACT_FIELDS
+            sim._last_N = (row[n + 3], row[n + CONTACT_FIELDS + 3])
         sim._ticks_to_check -= 1
         if sim._ticks_to_check <= 0:
             sim.check(x)
