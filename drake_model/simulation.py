@@ -76,6 +76,7 @@ class Simulation:
         self._gf_fixed = self._gf_port.FixValue(self.pc, np.zeros(self.nv))
         self._xd = self._xd_fixed.GetMutableData().get_mutable_value().get_mutable_value()
         self._gf = self._gf_fixed.GetMutableData().get_mutable_value().get_mutable_value()
+        self._xd_mv, self._gf_mv = memoryview(self._xd), memoryview(self._gf)  # cheap element writes
         self._U_held = (0.0, 0.0)
         r = self.robot
         self._wq, self._wv = r.wheel_q, r.wheel_v
@@ -160,7 +161,7 @@ class Simulation:
         """Hold the motors' desired wheel speeds U_k / (n c) (Kp = 0: the angles are unused) from now on."""
         if U1 != self._U_held[0] or U2 != self._U_held[1] or U1 == 0.0 or U2 == 0.0:  # 0.0 or -0.0: write
             self._xd_fixed.GetMutableData()  # tells Drake's caches the value changes (before the write)
-            self._xd[2], self._xd[3] = U1 / self._nc, U2 / self._nc
+            self._xd_mv[2], self._xd_mv[3] = U1 / self._nc, U2 / self._nc
             self._U_held = (U1, U2)
 
     def _write_inputs(self, U1: float, U2: float, x: np.ndarray, xl: list | None = None) -> tuple[float, float]:
@@ -173,11 +174,13 @@ class Simulation:
         self.hold(U1, U2)
         cq = self._cq
         quat = x[cq:cq + 4]
-        s = math.sqrt(float(quat @ quat))  # Drake's state quaternion is off unit norm (numpy's dot: as before)
+        # Drake's state quaternion is off unit norm; numpy's dot (OpenBLAS ddot: a chain of fused
+        # multiply-adds, which plain Python floats cannot reproduce bit for bit)
+        s = math.sqrt(float(np.dot(quat, quat)))
         qw, qx, qy, qz = xl[cq] / s, xl[cq + 1] / s, xl[cq + 2] / s, xl[cq + 3] / s
         tt = tau1 + tau2  # about the chassis' y1 axis (R_WC[:, 1]), world frame
         self._gf_fixed.GetMutableData()  # announce the change, then write
-        gf, c = self._gf, self._cv
+        gf, c = self._gf_mv, self._cv
         gf[self._wv[0]], gf[self._wv[1]] = tau1, tau2
         gf[c], gf[c + 1], gf[c + 2] = (tt * (2 * (qx * qy - qw * qz)), tt * (1 - 2 * (qx * qx + qz * qz)),
                                        tt * (2 * (qy * qz + qw * qx)))

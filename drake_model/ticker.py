@@ -12,7 +12,7 @@ Contact results: Drake sorts its point pairs by geometry ids (``OrderPointPair``
 geometry/proximity_engine.cc), so while all three contacts (wheel 1, wheel 2, caster) are there
 their order is fixed. The order is identified from the bodies (as ``Simulation.contacts`` does)
 at the run's first tick, whenever the number of contacts is not three (then the general reading is
-used) and at every state check (`CHECK_EVERY_TICKS`); in between the forces are read by position.
+used) and every `ORDER_CHECK_TICKS` ticks; in between the forces are read by position.
 An identification that disagrees with the order in use fails the run (``UserError``): a wrong
 reading is never kept silently.
 """
@@ -27,6 +27,9 @@ from robot.errors import UserError
 from robot.runs import PROGRESS_EVERY_TICKS
 
 _STOP = EventStatus.ReachedTermination(None, "run complete")
+# ticks between two identifications of the contact order (besides the run's first tick and every
+# tick without exactly three contacts): a tripwire on Drake's sorting, 0.1 s at 1 kHz
+ORDER_CHECK_TICKS = 100
 
 
 class Ticker:
@@ -111,10 +114,9 @@ class Ticker:
         log row, the state check."""
         sim = self.sim
         sim.steps += sim.nstep
-        check = sim._ticks_to_check <= 1
         cr = sim._cr_port.Eval(sim.pc)
         order = self._order if cr.num_point_pair_contacts() == 3 else None
-        if order is None or check:
+        if order is None or self.k % ORDER_CHECK_TICKS == 0:
             order = self._identify(cr)
         row = self.row
         if order is None:  # not the three contacts: the general reading
@@ -126,8 +128,8 @@ class Ticker:
                 self.rows.append(row + xl + self._held + cont.ravel().tolist())
         elif row is None:
             (i1, b1), (i2, b2), _ = order
-            f1 = float(cr.point_pair_contact_info(i1).contact_force()[2])
-            f2 = float(cr.point_pair_contact_info(i2).contact_force()[2])
+            f1 = cr.point_pair_contact_info(i1).contact_force().item(2)
+            f2 = cr.point_pair_contact_info(i2).contact_force().item(2)
             sim._last_N = (0.0 + (f1 if b1 else -f1), 0.0 + (f2 if b2 else -f2))
         else:  # Simulation.contacts' block: found, force on the robot (onto zeros), point, slip speed
             row += xl
@@ -165,9 +167,10 @@ class Ticker:
         order = tuple(found)
         if self._order is not None and order != self._order:
             sim = self.sim
-            raise UserError(f"Drake run: the order of the contact results changed between t = {sim._checked_t:.6f} s "
-                            f"and t = {sim.steps * sim.s.time_step:.6f} s ({self._order} -> {order}); the fast "
-                            "reading relies on Drake's sorted contact pairs")
+            t = sim.steps * sim.s.time_step
+            raise UserError(f"Drake run: the order of the contact results changed within the {ORDER_CHECK_TICKS} ticks "
+                            f"before t = {t:.6f} s ({self._order} -> {order}); the fast reading relies on Drake's "
+                            "sorted contact pairs")
         self._order = order
         return order
 
