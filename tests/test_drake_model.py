@@ -292,6 +292,104 @@ def test_closed_loop_s_curve_start(p):
     np.testing.assert_allclose(r["U1_V"] - r["U2_V"], 2 * p.k_SI * r["Delta_m"], atol=1e-12)  # eq. (9)
 
 
+# ---- the monitor-driven ticks against the general path ------------------------------------------
+def _reference_rows(p, sim, voltages, n_ticks: int, every: int) -> np.ndarray:
+    """The run loop as it was before the ticker (independent of it): per tick fresh FixValue calls on
+    both input ports, one AdvanceTo, the general contact reading (`normal_forces`, `contacts`). It
+    frees the Simulation's own fixed input values: `sim` must not tick by itself afterwards."""
+    from robot.runs import open_loop
+
+    nq = sim.nq
+    rows, last_N = [], sim._last_N
+    for k in range(n_ticks + 1):
+        t = k * sim.dt_tick
+        x = sim.state()
+        U1, U2 = open_loop(p, voltages, t)
+        w1, w2 = float(x[nq + sim._wv[0]]), float(x[nq + sim._wv[1]])
+        tau1 = -sim._delta * max(last_N[0], 0.0) * math.tanh(w1 / sim._eps)
+        tau2 = -sim._delta * max(last_N[1], 0.0) * math.tanh(w2 / sim._eps)
+        xd = np.array([0.0, 0.0, U1 / sim._nc, U2 / sim._nc])
+        gf = np.zeros(sim.nv)
+        gf[sim._wv[0]], gf[sim._wv[1]] = tau1, tau2
+        quat = x[sim._cq:sim._cq + 4]
+        qw, qx, qy, qz = quat / math.sqrt(float(quat @ quat))
+        y1 = (2 * (qx * qy - qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz + qw * qx))
+        gf[sim._cv:sim._cv + 3] = [(tau1 + tau2) * y for y in y1]
+        sim._xd_port.FixValue(sim.pc, xd)
+        sim._gf_port.FixValue(sim.pc, gf)
+        sim.simulator.AdvanceTo(sim.t0 + (k + 1) * sim.dt_tick)
+        if k % every == 0 or k == n_ticks:
+            cont = sim.contacts()
+            last_N = (float(cont[0, 3]), float(cont[1, 3]))
+            rows.append(np.concatenate([[t], x, sim.state(), [U1, U2, tau1, tau2], cont.ravel()]))
+        else:
+            last_N = sim.normal_forces()
+    return np.array(rows)
+
+
+def _steering(p, t):
+    return (p.U0, p.U0) if t < 0.1 else (p.U0 + 1.5, p.U0 - 1.0)  # a voltage step and a turn
+
+
+@pytest.mark.parametrize("case", ["straight", "steering", "unsettled", "log every 7"])
+def test_ticker_matches_the_general_path_bitwise(p, case):
+    """The monitor-driven ticks (inputs written in place, contact results read by position, one
+    AdvanceTo per run) give the same raw rows, bit for bit, as the loop before them. "unsettled"
+    starts at the built pose: the first steps have fewer than three contacts (the general reading)."""
+    from drake_model.ticker import Ticker
+    from robot.runs import open_loop
+
+    voltages = _steering if case == "steering" else scenarios.get("straight").open_loop
+    every = 7 if case == "log every 7" else 2
+    n_ticks = 300
+    sims = [Simulation(p, settle=case != "unsettled") for _ in range(2)]
+
+    def inputs(k, t, x):
+        return (*open_loop(p, voltages, t), None)
+
+    fast, _, _ = Ticker(sims[0], n_ticks, every, inputs, n_ticks * sims[0].dt_tick).run()
+    slow = _reference_rows(p, sims[1], voltages, n_ticks, every)
+    if case == "unsettled":
+        assert (slow[0, -3 * 8::8] < 1).any()  # found flags: not all three contacts at the start
+    assert fast.shape == slow.shape
+    assert fast.tobytes() == slow.tobytes()
+    assert sims[0].state().tobytes() == sims[1].state().tobytes()
+    assert sims[0]._last_N == sims[1].normal_forces()  # the last tick's normal forces, read either way
+
+
+def test_ticker_contact_order_tripwire(p):
+    """A contact order that disagrees with the bodies in Drake's results fails the run loudly."""
+    from drake_model.ticker import Ticker
+
+    sim = Simulation(p)
+    ticker = Ticker(sim, 20, 2, lambda k, t, x: (p.U0, p.U0, None), 0.02)
+    ticker._order = ((1, True), (0, True), (2, True))  # wheels swapped
+    with pytest.raises(UserError, match="order of the contact results"):
+        ticker.run()
+
+
+def test_ticker_x_stop_and_python_errors(p):
+    """x_stop ends the run after the tick that reached it (the row of that tick is the last); an
+    error raised by the inputs reaches the caller as it is."""
+    from drake_model.ticker import Ticker
+
+    sim = Simulation(p)
+    x0 = float(sim.state()[sim._cq + 4])
+    rows, _, detail = Ticker(sim, 5000, 2, lambda k, t, x: (p.U0, p.U0, None), 5.0, x_stop=x0 + 0.05).run()
+    assert "x_stop" in detail
+    xq = 1 + sim._cq + 4
+    assert rows[-1, xq] >= x0 + 0.05 > rows[-2, xq]
+    assert sim.steps == round(rows[-1, 0] / sim.s.time_step) + 1
+
+    def boom(k, t, x):
+        if k == 7:
+            raise RuntimeError("inputs failed")
+        return p.U0, p.U0, None
+
+    with pytest.raises(RuntimeError, match="inputs failed"):
+        Ticker(Simulation(p), 50, 2, boom, 0.05).run()
+
+
 def test_runners_and_cli_accept_drake(p, tmp_path):
     from compare.runners import run as run_model
     from diffdrive.cli import main
