@@ -78,6 +78,22 @@ def _heat(ax, g: pd.DataFrame, col: str, tol: str, kind: str, title: str) -> Non
     ax.set_title(title, fontsize=9)
 
 
+def _misses(ratio: pd.Series) -> str:
+    """Where a ratio (predicted / observed onset) misses its tolerance, on which side: above 1 the
+    prediction is higher than the onset the engine saw (the unsafe side), below 1 lower."""
+    def span(a: float, b: float) -> str:
+        return f"{a:.1f} %" if f"{a:.1f}" == f"{b:.1f}" else f"{a:.1f} % to {b:.1f} %"
+
+    parts = []
+    high, low = 100 * (ratio[ratio > 1.0] - 1), 100 * (1 - ratio[ratio < 1.0])
+    if len(high):
+        parts.append(f"{len(high)} where it is {span(high.min(), high.max())} above the observed onset "
+                     "(the unsafe side)")
+    if len(low):
+        parts.append(f"{len(low)} where it is {span(low.min(), low.max())} below it")
+    return f"; of the misses, {' and '.join(parts)}" if parts else ""
+
+
 def summary(map_dir: Path, write: bool = True) -> str:
     """A few sentences computed from the table: where each formula holds, and how the engines agree
     (also written to ``table/map_summary.md`` if `write`)."""
@@ -94,7 +110,7 @@ def summary(map_dir: Path, write: bool = True) -> str:
         where = m[h.fillna(False).astype(bool)]
         text = f"* {title}: holds within its measured tolerance on {int(h.sum())} of {n} points"
         if kind == "ratio":
-            text += f"; values {m[col].min():.3f} to {m[col].max():.3f}"
+            text += f"; values {m[col].min():.3f} to {m[col].max():.3f}" + _misses(m[h.eq(False)][col])
         else:
             text += f"; errors {100 * m[col].min():.2f} % to {100 * m[col].max():.2f} % of Ns"
         if len(where):

@@ -136,3 +136,25 @@ def test_a_failing_point_is_recorded_and_the_rest_finish(tmp_path, monkeypatch):
     table = run_map(tmp_path / "map", _grid(tmp_path), jobs=1)
     assert len(table) == 4 and (table["error"] == "boom").sum() == 2 and table["error"].isna().sum() == 2
     assert set(table.loc[table["error"].notna(), "a_m"]) == {0.15}
+
+
+def test_summary_says_on_which_side_a_prediction_misses(tmp_path):
+    """The summary splits a ratio's misses into predictions above the observed onset (the unsafe
+    side) and below it, with their ranges; a point within its tolerance is no miss."""
+    from reports.map_report import summary
+
+    rows = [  # limit / onset ratio, tolerance
+        (1.047, 0.044), (0.961, 0.011), (0.979, 0.018), (1.005, 0.010), (0.995, 0.010)]
+    df = pd.DataFrame({"h_m": 0.1, "a_m": [0.01 * (i + 1) for i in range(len(rows))], "f": 0.7, "radius_m": 1.0,
+                       "engine": "mujoco", "eq8_onset_ratio": 2.0, "limit_onset_ratio": [r for r, _ in rows],
+                       "onset_tolerance": [t for _, t in rows], "eq5_inner_err_over_Ns": 0.01,
+                       "eq5_tolerance_over_Ns": 0.001, "sliding_onset_VOmega_m_s2": 3.0, "error": None})
+    (tmp_path / "table").mkdir()
+    df.to_parquet(tmp_path / "table" / "map.parquet")
+    text = summary(tmp_path, write=False)
+    limit = next(line for line in text.splitlines() if line.startswith("* determinate limit"))
+    assert "holds within its measured tolerance on 2 of 5 points" in limit
+    assert "of the misses, 1 where it is 4.7 % above the observed onset (the unsafe side) and 2 where it is " \
+           "2.1 % to 3.9 % below it" in limit
+    eq8 = next(line for line in text.splitlines() if line.startswith("* eq. (8)"))
+    assert "of the misses, 5 where it is 100.0 % above the observed onset" in eq8
