@@ -205,6 +205,7 @@ class Simulation:
         with `U` (k1 - k0, 2) volts, or the closed loop of eq. (9) on `path` (U None); log rows
         into `rows` at `self.nrow` every `every` ticks (rows None: no log). Returns (status, k)
         (`kernel` DONE, X_STOP or LAST); a failed state check raises UserError."""
+        self._check_arrays(k0, k1, U, rows, readings, every)
         f, i = self._fcfg, self._icfg
         f[kernel.F_T_OFFSET] = t_offset
         f[kernel.F_X_STOP] = np.nan if x_stop is None else x_stop
@@ -218,6 +219,19 @@ class Simulation:
         if status == kernel.FAILED:
             self._fail(np.abs(self.d.qvel).max())
         return status, k
+
+    def _check_arrays(self, k0, k1, U, rows, readings, every) -> None:
+        """The compiled loop writes into `rows` and `readings` unchecked: they must hold every row of
+        ticks k0 .. k1 - 1 from `nrow` on (`readings` one more: the reading at x_stop); U one row of
+        voltages per tick (a ValueError: a bug of the caller, never of the user's input)."""
+        need = self.nrow + (k1 - 1) // every - (k0 - 1) // every  # the rows of ticks k0 .. k1 - 1
+        if U is not None and (U.shape != (k1 - k0, 2) or U.dtype != np.float64):
+            raise ValueError(f"advance: U must be ({k1 - k0}, 2) float64, got {U.shape} {U.dtype}")
+        if rows is not None and (rows.ndim != 2 or rows.shape[1] != self._nraw or len(rows) < need):
+            raise ValueError(f"advance: rows must be (>= {need}, {self._nraw}), got {rows.shape}")
+        if rows is not None and U is None and (readings is None or readings.shape[1] != 4
+                                               or len(readings) < need + 1):
+            raise ValueError(f"advance: the closed loop's readings must be (>= {need + 1}, 4)")
 
     def normal_forces(self) -> np.ndarray:
         """N1, N2 (N) from the last computed sensor values."""

@@ -121,3 +121,19 @@ def test_condim6_torques_about_the_axle(p):
     expected = (float(d.sensordata[c0][4:7] @ axle), float(d.sensordata[c1][4:7] @ axle))
     np.testing.assert_allclose(sim.rolling_torques(), expected, rtol=1e-12, atol=1e-15)
     assert np.any(r["Mroll1_Nm"] != 0)
+
+
+def test_arrays_too_small_for_the_compiled_loop_are_refused(p):
+    """The compiled loop does not check bounds: `advance` refuses a log or an input array that
+    cannot hold the ticks asked for, before any step."""
+    sim = Simulation(p, straight_line(), settle=False)
+    rows = np.zeros((3, sim._nraw))
+    with pytest.raises(ValueError, match="rows must be"):
+        sim.advance(0, 10, np.zeros((10, 2)), rows, n_ticks=20, every=2)  # ticks 0, 2, .., 8: 5 rows
+    with pytest.raises(ValueError, match="U must be"):
+        sim.advance(0, 10, np.zeros((9, 2)), n_ticks=20)
+    with pytest.raises(ValueError, match="readings must be"):
+        sim.advance(0, 6, None, rows, np.zeros((3, 4)), n_ticks=20, every=2, path=straight_line())
+    assert sim.steps == 0
+    sim.advance(0, 6, np.zeros((6, 2)), rows, n_ticks=20, every=2)  # 3 rows: fits
+    assert sim.nrow == 3 and sim.steps == 6 * sim.nstep
