@@ -221,5 +221,20 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
+def entry() -> int:
+    """The console script ``diffdrive`` and ``python -m diffdrive.cli``: `main`, and after a Ctrl-C
+    exit with status 130 at once. CPython keeps a flag of an interrupt it saw leave code that an
+    extension ran with ``PyRun_*`` (some do while they are imported), and at exit it kills the
+    process with SIGINT when that flag is set, even when `main` handled the interrupt (measured:
+    half of the Ctrl-Cs 0.4 s into start-up; ``ctypes.pythonapi.PyRun_SimpleString(b"raise
+    KeyboardInterrupt")`` alone shows it). Outputs and workers are cleaned up before `main` returns."""
+    code = main()
+    if code == 130:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    return code
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry())

@@ -159,6 +159,25 @@ def test_unknown_scenario_lists_what_help_lists(capsys):
     assert "oneof:" + ",".join(scenario_names()) in out and len(scenario_names()) == 7
 
 
+def test_an_interrupt_exits_130_even_after_cpython_flagged_it(tmp_path):
+    """A KeyboardInterrupt that once left code run by PyRun_* (as extension modules may run while
+    they are imported) makes CPython kill a ``python -m`` process with SIGINT at exit, whatever its
+    exit status; `entry` (the console script, ``python -m diffdrive.cli``) exits with 130 all the same."""
+    body = ("import ctypes, sys\nimport diffdrive.cli as cli\n"
+            "def fake(argv=None):\n"
+            "    ctypes.pythonapi.PyRun_SimpleString(b'raise KeyboardInterrupt')\n"
+            "    return 130\n"
+            "cli.main = fake\nsys.exit(cli.{}())\n")
+    codes = {}
+    for fn in ("entry", "main"):
+        (tmp_path / f"via_{fn}.py").write_text(body.format(fn))
+        proc = subprocess.run([sys.executable, "-m", f"via_{fn}"], cwd=tmp_path, capture_output=True, text=True,
+                              timeout=60)
+        codes[fn] = proc.returncode
+    assert codes["entry"] == 130
+    assert codes["main"] == -2  # the mechanism itself, so that this test cannot pass vacuously
+
+
 def test_ctrl_c_during_start_up_is_one_line(tmp_path):
     import signal
 
