@@ -22,12 +22,12 @@ from drake_model.columns import EXTRA_COLUMNS, columns
 from drake_model.settings import DEFAULT, DrakeSettings
 from drake_model.simulation import Simulation, quat_to_rpy
 from drake_model.ticker import Ticker
-from robot import controller, onsets, sensor
+from robot import controller, sensor
 from robot.errors import UserError
 from robot.params import LOG_RATE_HZ, Params
 from robot.path import Path
-from robot.results import Event, RunResult
-from robot.runs import VoltageFn, log_every, open_loop
+from robot.results import RunResult
+from robot.runs import VoltageFn, log_every, open_loop, result, stepping
 from robot.scenarios import Scenario
 
 __all__ = ["EXTRA_COLUMNS", "Simulation", "run", "run_scenario"]  # EXTRA_COLUMNS, Simulation: re-exported
@@ -60,19 +60,11 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     wall = _time.perf_counter() - wall_settled
     extra = {
         "drake_settings": s.to_dict(),
-        "drake": {
-            "time_step_s": s.time_step, "steps_per_control_tick": sim.nstep, "control_rate_hz": p.control_rate,
-            "log_rate_hz": p.control_rate / every, "steps": sim.steps, "wall_s": wall,
-            "build_and_settle_wall_s": wall_settled - wall0,
-            "steps_per_second": sim.steps / wall if wall > 0 else None,
-            "drake_version": _drake_version(),
-        },
+        "drake": {"time_step_s": s.time_step, **stepping(p, sim.nstep, every, sim.steps, wall, wall_settled - wall0),
+                  "drake_version": _drake_version()},
     }
     cols, events = columns(p, sim, path, raw, readings, voltages is None)
-    events += onsets.attach(p, cols, extra)  # lift-off, saturation, sliding: the shared definitions
-    events.append(Event(float(cols["t_s"][-1]), "end", end_detail))
-    events.sort(key=lambda e: e.t_s)
-    return RunResult(name, "drake", p, cols, events, extra)
+    return result(name, "drake", p, cols, events, extra, end_detail)
 
 
 def _loop(p: Params, sim: Simulation, path: Path, voltages: VoltageFn | None, duration_s: float,

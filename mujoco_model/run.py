@@ -21,12 +21,11 @@ from mujoco_model import kernel
 from mujoco_model.columns import EXTRA_COLUMNS, columns
 from mujoco_model.settings import DEFAULT, MujocoSettings
 from mujoco_model.simulation import Simulation
-from robot import onsets
 from robot.errors import UserError
 from robot.params import LOG_RATE_HZ, Params
 from robot.path import Path
 from robot.results import Event, RunResult
-from robot.runs import PROGRESS_EVERY_TICKS, VoltageFn, log_every, open_loop
+from robot.runs import PROGRESS_EVERY_TICKS, VoltageFn, log_every, open_loop, result, stepping
 from robot.scenarios import Scenario
 
 __all__ = ["EXTRA_COLUMNS", "Simulation", "run", "run_scenario"]  # EXTRA_COLUMNS, Simulation: re-exported
@@ -62,20 +61,13 @@ def run(p: Params, path: Path, *, voltages: VoltageFn | None = None, duration_s:
     wall = _time.perf_counter() - wall_settled
     extra = {
         "mujoco_settings": s.to_dict(),
-        "mujoco": {
-            "timestep_s": s.timestep, "steps_per_control_tick": sim.nstep, "control_rate_hz": p.control_rate,
-            "log_rate_hz": p.control_rate / every, "steps": sim.steps, "wall_s": wall,
-            "build_and_settle_wall_s": wall_settled - wall0,
-            "steps_per_second": sim.steps / wall if wall > 0 else None,
-        },
+        "mujoco": {"timestep_s": s.timestep,
+                   **stepping(p, sim.nstep, every, sim.steps, wall, wall_settled - wall0)},
     }
     if not record:
         return RunResult(name, "mujoco", p, {"t_s": np.array([sim.t])}, [Event(sim.t, "end", end_detail)], extra)
     cols, events = columns(p, sim, path, raw, readings, voltages is None)
-    events += onsets.attach(p, cols, extra)  # lift-off, saturation, sliding: the shared definitions
-    events.append(Event(float(cols["t_s"][-1]), "end", end_detail))
-    events.sort(key=lambda e: e.t_s)
-    return RunResult(name, "mujoco", p, cols, events, extra)
+    return result(name, "mujoco", p, cols, events, extra, end_detail)
 
 
 def _loop(p: Params, sim: Simulation, path: Path, voltages: VoltageFn | None, duration_s: float,
