@@ -57,7 +57,7 @@ def format_table(entries: list[dict]) -> str:
     rows = [("benchmark", "value", "target", "met", "from")]
     for e in entries:
         f = e["figures"]
-        if e["name"] == "mujoco_runner_vs_bare":
+        if e["name"] in ("mujoco_runner_vs_bare", "drake_runner_vs_bare"):
             src = f"runner {_fmt(f['runner_steps_per_s'])} steps/s vs bare {_fmt(f['bare_steps_per_s'])} steps/s"
         elif e["name"] == "batched_vs_reference":
             src = (f"batched {_fmt(f['batched_runs_per_s'])} runs/s ({f['batch_size']} in "
@@ -65,8 +65,6 @@ def format_table(entries: list[dict]) -> str:
                    f"({_fmt(f['reference_wall_s'])} s); "
                    f"max |dx| {_fmt(f['max_disagreement'].get('x_m'))} m, |dN| "
                    f"{_fmt(max(f['max_disagreement'].get('N1_N', 0), f['max_disagreement'].get('N2_N', 0)))} N")
-        elif e["name"] == "drake_runner_vs_bare":
-            src = f"runner {_fmt(f['runner_steps_per_s'])} steps/s vs bare {_fmt(f['bare_steps_per_s'])} steps/s"
         elif e["name"] == "map_jobs2_vs_jobs1":
             src = (f"{f['points']} map points: {_fmt(f['points_per_min_jobs1'])} /min (1 job), "
                    f"{_fmt(f['points_per_min_jobs2'])} /min (2 jobs), {_fmt(f['points_per_min_dask2'])} /min "

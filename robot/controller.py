@@ -6,28 +6,35 @@ import math
 
 import numpy as np
 from numba import float64, njit, types
+from numba.extending import register_jitable
 
 from robot.params import Params
+
+
+@register_jitable
+def clip(U: float, U_max: float) -> float:
+    """min(max(U, -U_max), U_max) with Python's min/max semantics (the first argument unless the
+    second is strictly better: a NaN voltage stays NaN), in Python and inside compiled code."""
+    U = -U_max if -U_max > U else U
+    return U_max if U_max < U else U
 
 
 def limit(p: Params, U1: float, U2: float) -> tuple[float, float]:
     """Two voltages (floats) within the driver limit |U| <= U_max."""
     if p.U_max == math.inf:  # no driver limit (the default)
         return U1, U2
-    return min(max(U1, -p.U_max), p.U_max), min(max(U2, -p.U_max), p.U_max)
+    return clip(U1, p.U_max), clip(U2, p.U_max)
 
 
 @njit(types.UniTuple(float64, 2)(float64, float64, float64, float64), cache=True)
 def voltages_kernel(U0, k_SI, U_max, Delta):
     """eq. (9) for one float Delta, compiled (the float path of `voltages`, and the MuJoCo tick's):
-    U1 = U0 + k Delta, U2 = U0 - k Delta, clipped to |U| <= U_max as Python's min/max clip."""
+    U1 = U0 + k Delta, U2 = U0 - k Delta, clipped to |U| <= U_max (`clip`)."""
     kD = k_SI * Delta  # eq. (9)
     U1, U2 = U0 + kD, U0 - kD
     if U_max == math.inf:  # no driver limit (the default)
         return U1, U2
-    U1 = -U_max if -U_max > U1 else U1  # max(U1, -U_max), keeping a NaN as Python's max does
-    U2 = -U_max if -U_max > U2 else U2
-    return (U_max if U_max < U1 else U1), (U_max if U_max < U2 else U2)  # min(., U_max)
+    return clip(U1, U_max), clip(U2, U_max)
 
 
 def voltages(p: Params, Delta):
