@@ -1,6 +1,7 @@
 """The fast paths behind `diffdrive bench` give the results of the code they replace, and the
 bench's table is built from its entries (no timing is asserted anywhere: benchmarks are not tests)."""
 
+import json
 import math
 
 import numpy as np
@@ -11,8 +12,10 @@ from analytic import batched, dynamics
 from analytic import equations as eq
 from analytic.batched import ParamBatch
 from analytic.model import II1, II2, IOM, IPHI1, IPHI2, IPSI, IV, IX, IY
-from diffdrive import bench, bench_models
-from diffdrive.bench_common import entry
+from diffdrive import bench
+from diffdrive.bench import models as bench_models
+from diffdrive.bench import render
+from diffdrive.bench.common import entry
 from robot import controller, sensor
 from robot.arrays import source_stamp
 from robot.params import Params
@@ -139,7 +142,7 @@ def test_stages_report_progress(monkeypatch, capsys):
 def test_table_shows_the_engine_and_map_rows():
     """The issue-15 rows print with their figures and targets (values here are made up)."""
     from diffdrive.bench import format_table
-    from diffdrive.bench_common import TARGETS, entry
+    from diffdrive.bench.common import TARGETS, entry
 
     rows = [entry("drake_runner_vs_bare", 0.4, "ratio of steps/s", TARGETS["drake_runner_vs_bare"], "higher",
                   {"runner_steps_per_s": 4000.0, "bare_steps_per_s": 10000.0}, "m"),
@@ -149,6 +152,82 @@ def test_table_shows_the_engine_and_map_rows():
     table = format_table(rows)
     assert "drake_runner_vs_bare" in table and ">= 0.8" in table and "NO" in table
     assert "180 /min (2 jobs)" in table and "2-worker LocalCluster" in table and "yes" in table
+
+
+def _made_up_result() -> dict:
+    """A bench result of every entry, as `run_bench` returns it, with made-up figures (no bench runs)."""
+    from diffdrive.bench.common import TARGETS
+
+    def ramp(engine, h, wall, rate=1.0):
+        return {"point": "r", "wall_s": wall, "kind": "ramp", "engine": engine, "family": "boundary", "h_m": h,
+                "radius_m": 1.0,
+                "rate_factor": rate, "iterations": None}
+
+    one = [{"point": "d", "wall_s": 0.5, "kind": "delta", "model": "mujoco", "iterations": 2},
+           ramp("mujoco", 0.075, 0.2), ramp("mujoco", 0.075, 0.3), ramp("drake", 0.5, 3.0),
+           ramp("mujoco", 0.5, 9.0, 2.0)]
+    two = [{**r, "wall_s": 1.25 * r["wall_s"]} for r in one]
+    ceiling = {"ceiling_speedup": 1.9, "work_alone_s": [1.0, 1.1], "two_at_once_wall_s": [1.05, 1.2]}
+    sweep = {"points": 5, "jobs1_wall_s": 13.0, "jobs2_wall_s": 8.5, "longest_point_s": 9.0,
+             "machine_parallel_ceiling": {"ceiling_speedup": 2.0}, "workload_parallel_ceiling": ceiling,
+             "repeats": [{"jobs1_wall_s": 13.0, "jobs2_wall_s": 8.5, "speedup": 13.0 / 8.5,
+                          "machine_parallel_ceiling": {"ceiling_speedup": 2.0}}],
+             "point_walls_jobs1": one, "point_walls_jobs2": two}
+    study = {"wall_s": 40.0, "exit_code": 0, "peak_rss_tree_mb": 900.0, "peak_rss_largest_process_mb": 400.0,
+             "command": "study --quick --out TMPDIR --jobs 2"}
+    entries = [
+        entry("mujoco_runner_vs_bare", 0.9, "ratio of steps/s", 0.8, "higher",
+              {"runner_steps_per_s": 90000.0, "bare_steps_per_s": 100000.0, "steps_per_run": 16460,
+               "bare_one_step_per_call_steps_per_s": 95000.0, "bare_nstep_per_call_steps_per_s": 100000.0,
+               "runner_run_wall_s_including_build_settle_and_columns": 0.25}, "m1"),
+        entry("batched_vs_reference", 200.0, "ratio of s-curve runs/s", 100.0, "higher",
+              {"batched_runs_per_s": 256.0, "batched_wall_s": 1.0, "batch_size": 256, "reference_runs_per_s": 1.28,
+               "reference_wall_s": 0.78, "compared_items": [0],
+               "max_disagreement": {"t_stop_s": 1e-4, "x_m": 7e-4, "N1_N": 0.007, "N2_N": 0.008}}, "m2"),
+        entry("drake_runner_vs_bare", 0.5, "ratio of steps/s", 0.8, "higher",
+              {"runner_steps_per_s": 5000.0, "bare_steps_per_s": 10000.0}, "m3"),
+        entry("study_jobs2_vs_jobs1", 13.0 / 8.5, "speed-up", TARGETS["study_jobs2_vs_jobs1"], "higher", sweep, "m4"),
+        entry("map_jobs2_vs_jobs1", 1.8, "ratio of points/min", 1.7, "higher",
+              {"points": 6, "points_per_min_jobs1": 100.0, "points_per_min_jobs2": 180.0,
+               "points_per_min_dask2": 150.0, "workload_parallel_ceiling": ceiling}, "m5"),
+        {**entry("study_quick_wall_s", 40.0, "s", 90.0, "lower", study, "m6"), "peak_rss_mb": 900.0,
+         "memory_met": True}]
+    machine = {"cpus": 2, "platform": "Linux-x", "python": "3.11.7", "processor": "", "numpy": "2.4.6",
+               "numba": "0.68.1", "mujoco": "4.0.0", "drake": None, "load_average_at_start": [1.0, 2.0, 3.0]}
+    return {"started_utc": "2026-12-17T09:00:00Z", "mode": "quick", "machine": machine, "bench_wall_s": 120.0,
+            "load_average_at_end": [1.5, 2.0, 3.0], "targets": TARGETS, "entries": entries}
+
+
+def test_document_is_made_from_the_result(tmp_path):
+    """docs/performance_measured.md comes from a bench result: every entry's row, figures and method,
+    the per-point costs grouped by what the points ran (rate variants left out), and the sweep
+    extrapolation from them; the command renders a saved result and refuses a file that is none."""
+    result = _made_up_result()
+    text = render.document(result)
+    for e in result["entries"]:
+        assert f"### `{e['name']}`" in text and f"How: {e['method']}." in text
+    assert render.format_table(result["entries"]) in text and "do not edit by hand" in text
+    assert "numba 0.68.1" in text and "drake" not in text.split("## The table")[0].split("versions:")[1].split("\n")[0]
+    assert "| one boundary ramp, mujoco, h = 0.075 m, R = 1 m | 0.2 - 0.3 |" in text  # min - max of its two points
+    assert "| one boundary ramp, drake, h = 0.5 m, R = 1 m | 3 | 8.33 |" in text  # 10,000 x 3 s / 3600
+    assert "h = 0.5 m, R = 1 m | 9" not in text  # the rate variant's point is not a kind of point
+    assert "1.25x in the sum" in text and "times 1.25, the slowdown" in text
+    assert "| one analytic s-curve run inside a 256-run batch (`simulate_batch`) | 0.00391 |" in text
+    src = tmp_path / "bench.json"
+    src.write_text(json.dumps(result))
+    out = tmp_path / "perf.md"
+    assert render.main([str(src), "--out", str(out)]) == 0 and out.read_text() == text
+    src.write_text(json.dumps({"no": "entries"}))
+    assert render.main([str(src), "--out", str(tmp_path / "other.md")]) == 2 and not (tmp_path / "other.md").exists()
+
+
+def test_document_of_an_older_result_leaves_the_costs_out():
+    """A result whose sweep points do not say what they ran renders without guessing their kinds."""
+    result = _made_up_result()
+    for r in result["entries"][3]["figures"]["point_walls_jobs1"]:
+        r.pop("kind")
+    text = render.document(result)
+    assert " ramp, " not in text and "one MuJoCo s-curve run" in text
 
 
 # ---- the batched integrator's compiled kernels -----------------------------------------------------

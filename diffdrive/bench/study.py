@@ -13,7 +13,7 @@ import threading
 import time
 from pathlib import Path as FsPath
 
-from diffdrive.bench_common import TARGETS, entry
+from diffdrive.bench.common import TARGETS, entry
 
 
 # ---- 4. the study as a subprocess ----------------------------------------------------------------
@@ -70,15 +70,16 @@ def bench_study(quick: bool, jobs: int = 2) -> dict:
     mb = (peak["sum"] if peak["sum"] is not None else peak["max"]) / 2**20
     tree_mb = None if peak["sum"] is None else peak["sum"] / 2**20
     figures = {"wall_s": wall, "exit_code": rc, "peak_rss_tree_mb": tree_mb,
-               "peak_rss_largest_process_mb": peak["max"] / 2**20, "command": " ".join(cmd[1:]),
+               "peak_rss_largest_process_mb": peak["max"] / 2**20,
+               "command": " ".join(cmd[1:]).replace(str(out), "TMPDIR"),
                "last_stderr_line": err_lines[-1].strip() if err_lines else ""}
     target = TARGETS["study_quick_wall_s" if quick else "study_full_wall_s"]
-    out = entry(f"study_{mode}_wall_s", wall if rc == 0 else None, "s", target, "lower", figures,
+    res = entry(f"study_{mode}_wall_s", wall if rc == 0 else None, "s", target, "lower", figures,
                    f"`diffdrive study{' --quick' if quick else ''} --out TMPDIR --jobs {jobs}` as a subprocess, one "
                    "run, wall time from start to exit; memory: RSS of the process and all its descendants summed, "
                    "sampled every 0.2 s (psutil), its peak")
-    out["peak_rss_mb"] = mb
-    out["memory_met"] = mb <= TARGETS["study_peak_rss_mb"]
-    return out
+    res["peak_rss_mb"] = mb
+    res["memory_met"] = mb <= TARGETS["study_peak_rss_mb"]
+    return res
 
 

@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from diffdrive.bench_common import BATCH_SIZE, TARGETS, entry
+from diffdrive.bench.common import BATCH_SIZE, TARGETS, entry
 
 
 # ---- 1. MuJoCo runner against a bare mj_step loop ------------------------------------------------

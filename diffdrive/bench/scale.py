@@ -10,7 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from diffdrive.bench_common import TARGETS, entry
+from diffdrive.bench.common import TARGETS, entry
 
 DRAKE_RUN_S = 5.0  # s of simulated straight run per repeat
 # the map benchmark's grid: 6 MuJoCo ramps (h = r: short ramps), no Drake: throughput, not results
@@ -58,7 +58,7 @@ def bench_map(progress=None) -> dict:
     """The map's throughput (points per minute) on MAP_GRID: jobs 1, jobs 2, a 2-worker LocalCluster;
     each into a fresh folder (nothing resumed); the 2-process ceiling of model runs beside it."""
     from compare.validity_map import run_map
-    from diffdrive.bench_parallel import workload_ceiling
+    from diffdrive.bench.parallel import workload_ceiling
 
     walls = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -87,4 +87,4 @@ def bench_map(progress=None) -> dict:
                   **{f"wall_s_{k}": v for k, v in walls.items()}, "workload_parallel_ceiling": ceiling},
                  f"diffdrive map on a {n}-point grid (compare.validity_map.run_map, fresh folders): points per minute "
                  "at --jobs 1, --jobs 2 and through a 2-worker Dask LocalCluster (its start-up excluded); beside it "
-                 "the 2-process ceiling of the study's kind of work (bench_parallel.workload_ceiling)")
+                 "the 2-process ceiling of the study's kind of work (diffdrive.bench.parallel.workload_ceiling)")

@@ -9,7 +9,7 @@ import os
 import statistics
 import time
 
-from diffdrive.bench_common import TARGETS, entry
+from diffdrive.bench.common import TARGETS, entry
 
 
 # ---- 3. the sweep stage with 2 processes against 1 -----------------------------------------------
@@ -95,8 +95,29 @@ def parallel_ceiling(n: int = 10_000_000) -> dict:
 def _label(pt: dict) -> str:
     if pt["kind"] == "delta":
         return f"delta-sweep {pt['model']} delta={pt['delta']:.5g}"
-    return f"ramp {pt['family']} h={pt['params'].get('h')} f={pt['params'].get('f')} a={pt['params'].get('a', 0.15)} " \
-           f"R={pt['radius']}"
+    rate = f" rate x{pt['rate_factor']:g}" if pt.get("rate_factor", 1.0) != 1.0 else ""
+    return (f"ramp {pt.get('engine', 'mujoco')}{rate} {pt['family']} h={pt['params'].get('h')} "
+            f"f={pt['params'].get('f')} a={pt['params'].get('a', 0.15)} R={pt['radius']}")
+
+
+def _iterations(value):
+    """The runs a delta-sweep point took (its result: a dict, or a record with that field)."""
+    return value.get("iterations") if isinstance(value, dict) else getattr(value, "iterations", None)
+
+
+def point_record(out) -> dict:
+    """One sweep point's wall time with what it ran (``kind``; ``model`` of a delta-sweep point;
+    ``engine``, ``family``, ``h_m``, ``radius_m``, ``rate_factor`` of a ramp), for the cost per kind
+    of point (`diffdrive.bench.render`)."""
+    pt = out.point
+    rec = {"point": _label(pt), "wall_s": out.wall_s, "kind": pt["kind"],
+           "iterations": _iterations(out.value) if out.ok and pt["kind"] == "delta" else None}
+    if pt["kind"] == "delta":
+        rec["model"] = pt["model"]
+    else:
+        rec.update(engine=pt.get("engine", "mujoco"), family=pt["family"], h_m=pt["params"].get("h"),
+                   radius_m=pt["radius"], rate_factor=pt.get("rate_factor", 1.0))
+    return rec
 
 
 def bench_jobs(quick_sizes: bool = True, repeats: int = 3, progress=None) -> dict:
@@ -115,9 +136,7 @@ def bench_jobs(quick_sizes: bool = True, repeats: int = 3, progress=None) -> dic
                 outs = run_points(sweep_work, points, jobs=jobs, label="bench", cost=point_cost)
                 walls[jobs] = time.perf_counter() - t0
             failed[jobs] += sum(not o.ok for o in outs)
-            per_point[jobs] = [{"point": _label(o.point), "wall_s": o.wall_s,
-                                "iterations": o.value.get("iterations") if o.ok and o.point["kind"] == "delta"
-                                else None} for o in outs]
+            per_point[jobs] = [point_record(o) for o in outs]
         pairs.append({"jobs1_wall_s": walls[1], "jobs2_wall_s": walls[2], "speedup": walls[1] / walls[2],
                       "machine_parallel_ceiling": ceiling})
         if progress is not None:
