@@ -212,6 +212,7 @@ def test_document_is_made_from_the_result(tmp_path):
     assert "| one boundary ramp, drake, h = 0.5 m, R = 1 m | 3 | 8.33 |" in text  # 10,000 x 3 s / 3600
     assert "h = 0.5 m, R = 1 m | 9" not in text  # the rate variant's point is not a kind of point
     assert "1.25x in the sum" in text and "times 1.25, the slowdown" in text
+    assert "Runs per delta-sweep point (the U0 recalibration, `iterations`): mujoco 2." in text
     assert "| one analytic s-curve run inside a 256-run batch (`simulate_batch`) | 0.00391 |" in text
     src = tmp_path / "bench.json"
     src.write_text(json.dumps(result))

@@ -184,8 +184,19 @@ def _costs(by_name: dict) -> list[str]:
         out.append(f"| {label} | {span(lo, hi)} | {span(*ch)} | {cluster} |")
     note = ("" if share is None else f" times {_fmt(share)}, the slowdown of points sharing a machine measured "
             "in the same bench (the sum of the point walls at jobs 2 against jobs 1)")
-    return out + ["", f"Core-hours = points x wall per point / 3600; on {WORKERS} workers = core-hours / "
-                  f"{WORKERS}{note}; Dask's own scheduling overhead is not included."]
+    out += ["", f"Core-hours = points x wall per point / 3600; on {WORKERS} workers = core-hours / "
+            f"{WORKERS}{note}; Dask's own scheduling overhead is not included."]
+    runs = _delta_runs(one)
+    return out + (["", f"Runs per delta-sweep point (the U0 recalibration, `iterations`): {runs}."] if runs else [])
+
+
+def _delta_runs(records: list[dict]) -> str:
+    """The runs each model's delta-sweep points took, "model lo - hi", from the per-point records."""
+    by: dict[str, list[int]] = {}
+    for r in records:
+        if r.get("kind") == "delta" and r.get("iterations") is not None:
+            by.setdefault(r["model"], []).append(r["iterations"])
+    return ", ".join(f"{m} {min(v)}" + (f" - {max(v)}" if max(v) != min(v) else "") for m, v in by.items())
 
 
 def document(result: dict) -> str:
