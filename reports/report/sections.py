@@ -93,11 +93,10 @@ def sec_headline(ctx) -> Section:
 
 
 def sec_eq3(ctx) -> Section:
-    s = Section("eq3", "Eq. (3): the gyroscopic terms")
-    s.p("Eq. (3) prints m1 in its Omega^2 and V Omega terms; the robot's centre of mass C1 is the whole "
-        "robot's, which gives m1 + 2 mk (docs/model.md). Both readings run on the inputs MuJoCo ran; the "
-        "table gives each reading's rms difference from MuJoCo (columns in the metric's unit).")
-    s.p(R.recordings(ctx.study, "eq3"))
+    s = opening(ctx, "eq3", "Eq. (3): the gyroscopic terms",
+                "Eq. (3) prints m1 in its Omega^2 and V Omega terms; the robot's centre of mass C1 is the whole "
+                "robot's, which gives m1 + 2 mk (docs/model.md). Both readings run on the inputs MuJoCo ran; the "
+                "table gives each reading's rms difference from MuJoCo (columns in the metric's unit).")
     gy = ctx.tables["gyroscopic"]
     if not gy.empty:
         gy = gy.assign(unit=[unit_of(m) for m in gy["metric"]])[["scenario", "metric", "unit", "as_printed",
@@ -130,17 +129,28 @@ def ramp_questions(s: Section, ctx, crits) -> None:
         ctx.shown |= W.pairs_of(ctx.q[ctx.q["case"].isin(set(ctx.family))], crits)
 
 
+def opening(ctx, id: str, title: str, method: str, crits: tuple = ()) -> Section:
+    """A section on the paper's results as each begins: what it judges and plots (`method`), the links
+    to the study's recordings filed under its `id` and, for the criteria `crits`, what their metrics
+    are and every question of them (on the runs, then on the ramps)."""
+    s = Section(id, title)
+    s.p(method)
+    s.p(R.recordings(ctx.study, id))
+    if crits:
+        s.p(W.meanings(ctx.q, crits))
+        run_questions(s, ctx, crits)
+        ramp_questions(s, ctx, crits)
+    return s
+
+
 def sec_eq5(ctx) -> Section:
-    s = Section("eq5", "Eq. (5): the wheel normal forces")
-    s.p("Each engine's measured N1, N2 against eq. (5) evaluated on the engine's own V, Omega and their rates, "
-        "so that a drift of the trajectory can neither hide nor fake an error; `N_rms_over_Ns_run` compares with "
-        "the analytic model's own run instead; `inner_N_max_over_Ns` is the inner wheel's load on the lift-off "
-        "ramps while it is trusted. 5-ext adds longitudinal load transfer, the rolling-resistance lever, the "
-        "pitch moment of yawing and the wheels' spin gyroscopics (analytic/extended.py).")
-    s.p(R.recordings(ctx.study, "eq5"))
-    s.p(W.meanings(ctx.q, ("5", "5-ext")))
-    run_questions(s, ctx, ("5", "5-ext"))
-    ramp_questions(s, ctx, ("5", "5-ext"))
+    s = opening(ctx, "eq5", "Eq. (5): the wheel normal forces",
+                "Each engine's measured N1, N2 against eq. (5) evaluated on the engine's own V, Omega and their "
+                "rates, so that a drift of the trajectory can neither hide nor fake an error; `N_rms_over_Ns_run` "
+                "compares with the analytic model's own run instead; `inner_N_max_over_Ns` is the inner wheel's "
+                "load on the lift-off ramps while it is trusted. 5-ext adds longitudinal load transfer, the "
+                "rolling-resistance lever, the pitch moment of yawing and the wheels' spin gyroscopics "
+                "(analytic/extended.py).", ("5", "5-ext"))
     eq5 = ctx.tables["eq5"]
     if not eq5.empty:
         s.h3("Errors in newtons")
@@ -153,6 +163,15 @@ def sec_eq5(ctx) -> Section:
                        "transient before it is left out, as the eq. (5) verdicts leave it out.")
         s.add(fig)
     return s
+
+
+def _observed(s: Section, ran: pd.DataFrame, engine: str, keys: list, obs, title: str, headers=None) -> None:
+    """`engine`'s observations `obs` on the ramps `ran` that it ran, after the ramps' columns `keys`,
+    under the sub-heading `title`: a column per observation the table has, headed without the engine."""
+    cols = [f"{engine}_{c}" for c in obs if f"{engine}_{c}" in ran.columns]
+    s.h3(title)
+    s.add(Table(ran[keys + cols], caption="– : not observed before the ramp ended.",
+                headers={"ramp": "ramp"} | {c: label(c[len(engine) + 1:]) for c in cols} | (headers or {})))
 
 
 def _boundary_tables(s: Section, b: pd.DataFrame) -> None:
@@ -170,24 +189,21 @@ def _boundary_tables(s: Section, b: pd.DataFrame) -> None:
            "sliding_mode", "sliding_onset_threshold_spread", "slip_detected_VOmega", "turn_lost_VOmega",
            "first_saturation_VOmega", "first_saturation_wheel", "first_saturation_lateral_share"]
     for engine in engines(b):
-        cols = [f"{engine}_{c}" for c in obs if f"{engine}_{c}" in b.columns]
         ran = b[b[f"{engine}_series_file"].notna() if f"{engine}_series_file" in b.columns
                 else b[f"{engine}_sliding_onset_VOmega"].notna()]  # every ramp the engine ran, onset or not
-        s.h3(f"Observed by {ENGINE_STYLE[engine][0]} ({len(ran)} ramps)")
-        s.add(Table(ran[keys[:1] + ["h_m", "f", "radius_m"] + cols], caption="– : not observed before the ramp ended.",
-                    headers={"ramp": "ramp"} | {c: label(c[len(engine) + 1:]) for c in cols}))
+        _observed(s, ran, engine, ["ramp", "h_m", "f", "radius_m"], obs,
+                  f"Observed by {ENGINE_STYLE[engine][0]} ({len(ran)} ramps)")
 
 
 def sec_eq8(ctx) -> Section:
-    s = Section("eq8", "Eq. (8) and the determinate turn limit: the sliding onset")
-    s.p("Quasi-static ramps: speed rising on a fixed turn radius, in each engine (each ramp's start and end in "
-        "the ramps table below); the engine's sliding onset is defined in robot/onsets.py (its settings under "
-        "Settings). `onset_ratio` is the predicted V|Omega| over the observed one: above 1 the prediction allows "
-        "more than the robot holds (non-conservative). The "
-        "determinate turn limit is the largest V|Omega| at which some lateral split keeps both wheels inside "
-        "their friction circles (analytic/turn_limit.py); its binding constraint is judged against the way "
-        "the robot slides.")
-    s.p(R.recordings(ctx.study, "eq8"))
+    s = opening(ctx, "eq8", "Eq. (8) and the determinate turn limit: the sliding onset",
+                "Quasi-static ramps: speed rising on a fixed turn radius, in each engine (each ramp's start and "
+                "end in the ramps table below); the engine's sliding onset is defined in robot/onsets.py (its "
+                "settings under Settings). `onset_ratio` is the predicted V|Omega| over the observed one: above 1 "
+                "the prediction allows more than the robot holds (non-conservative). The determinate turn limit "
+                "is the largest V|Omega| at which some lateral split keeps both wheels inside their friction "
+                "circles (analytic/turn_limit.py); its binding constraint is judged against the way the robot "
+                "slides.")
     fig = ctx.figs.get("fig6")
     if fig:
         fig.caption = ("Fig. 6 in the (V, |Omega|) plane, one panel per friction coefficient: eq. (8)'s slip "
@@ -211,41 +227,34 @@ def sec_eq8(ctx) -> Section:
     return s
 
 
+LIFTOFF_KEYS = ["ramp", "h_m", "f", "a_m", "radius_m", "eq13_liftoff_VOmega", "ext_liftoff_VOmega"]
 LIFTOFF_OBS = ("sliding_onset_VOmega", "liftoff_VOmega", "liftoff_detected_VOmega", "liftoff_extrapolated_VOmega",
                "liftoff_fit_VOmega", "inner_N_min_trusted_N", "inner_trusted_until_s", "inner_N_err_eq5_over_Ns",
                "inner_N_err_ext_over_Ns")
 
 
 def sec_eq13(ctx) -> Section:
-    s = Section("eq13", "Eq. (13): lift-off")
-    s.p("The lift-off family of ramps brings lift-off close to the turn limit. Each engine's observed lift-off "
-        "(`onset_ratio`) and its trusted inner-wheel load extrapolated to zero (`onset_ratio_extrapolated`) "
-        "against eq. (13) and 13-ext; where the robot slides before the predicted lift-off, the lift-off "
-        "cannot occur (preempted). The tables show every value the ratios use: the predictions, the sliding "
-        "onset, the lift-offs observed (– where none was) and the extrapolation.")
-    s.p(R.recordings(ctx.study, "eq13"))
-    s.p(W.meanings(ctx.q, ("13", "13-ext")))
-    ramp_questions(s, ctx, ("13", "13-ext"))
+    s = opening(ctx, "eq13", "Eq. (13): lift-off",
+                "The lift-off family of ramps brings lift-off close to the turn limit. Each engine's observed "
+                "lift-off (`onset_ratio`) and its trusted inner-wheel load extrapolated to zero "
+                "(`onset_ratio_extrapolated`) against eq. (13) and 13-ext; where the robot slides before the "
+                "predicted lift-off, the lift-off cannot occur (preempted). The tables show every value the "
+                "ratios use: the predictions, the sliding onset, the lift-offs observed (– where none was) and "
+                "the extrapolation.", ("13", "13-ext"))
     b = ctx.tables["boundaries"]
     lift = b.assign(ramp=np.arange(len(b)))[b["family"] == "liftoff"] if not b.empty and "family" in b.columns else b
     for engine in engines(lift) if not lift.empty else []:
-        cols = [f"{engine}_{c}" for c in LIFTOFF_OBS if f"{engine}_{c}" in lift.columns]
         ran = lift[lift[f"{engine}_sliding_onset_VOmega"].notna()]
-        if ran.empty:
-            continue
-        s.h3(f"Lift-off family in {ENGINE_STYLE[engine][0]}")
-        s.add(Table(ran[["ramp", "h_m", "f", "a_m", "radius_m", "eq13_liftoff_VOmega", "ext_liftoff_VOmega"] + cols],
-                    caption="– : not observed before the ramp ended.",
-                    headers={"ramp": "ramp"} | {c: label(c[len(engine) + 1:]) for c in cols} | {
-                        f"{engine}_liftoff_fit_VOmega": "fit window V|Ω| (m/s²)"}))
+        if not ran.empty:
+            _observed(s, ran, engine, LIFTOFF_KEYS, LIFTOFF_OBS, f"Lift-off family in {ENGINE_STYLE[engine][0]}",
+                      {f"{engine}_liftoff_fit_VOmega": "fit window V|Ω| (m/s²)"})
     return s
 
 
 def sec_figs35(ctx) -> Section:
-    s = Section("figs35", "Figs. 3-5: the S-curve run and the δ sweep")
-    s.p("The paper's line-following run: the reduced model (both readings of eq. 3) and MuJoCo on the same "
-        "S-curve with the controller of eq. (9), until x = 14.05 m.")
-    s.p(R.recordings(ctx.study, "figs35"))
+    s = opening(ctx, "figs35", "Figs. 3-5: the S-curve run and the δ sweep",
+                "The paper's line-following run: the reduced model (both readings of eq. 3) and MuJoCo on the "
+                "same S-curve with the controller of eq. (9), until x = 14.05 m.")
     traj = {t["scenario"]: t for t in ctx.summary.get("trajectory", [])}.get("s-curve", {})
     fig = ctx.figs.get("paths")
     if fig:
