@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from robot.settings_base import Settings
+from robot.settings_base import CASTER_RADIUS_M, Settings
 
 # "tamsi" is not offered: Drake's PD-controlled actuators (our motors) are not supported by the
 # TAMSI solver, and TAMSI is deprecated for removal. "similar" runs (same SAP solver as "lagged")
@@ -33,7 +33,7 @@ class DrakeSettings(Settings):
     stiction_tolerance (m/s)        slip speed below which "lagged"/"similar" regularise Coulomb
                                     friction (SAP regularises by itself)
     sap_near_rigid_threshold        SAP's near-rigid regime beta (Drake's default 1.0)
-    caster_radius (m)               radius of the smooth sphere at C2 (MuJoCo's value)
+    caster_radius (m)               radius of the smooth sphere at C2 (MuJoCo's: CASTER_RADIUS_M)
     settle_s (s)                    settling at zero voltage before t = 0 (contacts find equilibrium)
     rolling_sign_speed (rad/s)      eps of the smooth sign tanh(phidot / eps) of rolling resistance
     max_speed                       exploding-state guard: |v| above this (SI) fails the run
@@ -47,7 +47,7 @@ class DrakeSettings(Settings):
     relaxation_time: float = 0.006
     stiction_tolerance: float = 1e-4
     sap_near_rigid_threshold: float = 1.0
-    caster_radius: float = 0.02
+    caster_radius: float = CASTER_RADIUS_M
     settle_s: float = 0.5
     rolling_sign_speed: float = 0.01
     max_speed: float = 1e3

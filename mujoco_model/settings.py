@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from robot.errors import UserError
-from robot.settings_base import Settings
+from robot.settings_base import CASTER_RADIUS_M, Settings
 
 WHEEL_GEOMS = ("sphere", "ellipsoid", "cylinder")
 ROLLING_MODES = ("frictionloss", "condim6", "none")
@@ -36,7 +36,7 @@ class MujocoSettings(Settings):
     iterations, tolerance   main solver (Newton) iterations and tolerance
     wheel_geom              wheel collision shape: "sphere" (default), "ellipsoid", "cylinder"
     wheel_width (m)         width of the ellipsoid/cylinder collision shape and of the visual tyre
-    caster_radius (m)       radius of the smooth sphere at C2
+    caster_radius (m)       radius of the smooth sphere at C2 (Drake's too: CASTER_RADIUS_M)
     rolling                 rolling resistance: "frictionloss" (default; joint dry friction set to
                             delta*N_k from the measured normal force at every control tick),
                             "condim6" (MuJoCo's rolling friction in the contact cone), "none"
@@ -63,7 +63,7 @@ class MujocoSettings(Settings):
     tolerance: float = 1e-10
     wheel_geom: str = "sphere"
     wheel_width: float = 0.03
-    caster_radius: float = 0.02
+    caster_radius: float = CASTER_RADIUS_M
     rolling: str = "frictionloss"
     rolling_reaction: str = "floor"
     settle_s: float = 0.5

@@ -5,6 +5,8 @@ dataclass whose fields are checked when it is made, `replace` that refuses unkno
 A subclass is a ``@dataclass(frozen=True)`` deriving from `Settings`, names itself in ``KIND``
 (the word its error messages start with: "mujoco setting timestep = 0: ...") and checks its
 fields in ``__post_init__`` with the helpers below; each failure is one `UserError` line.
+
+What the engines' settings must agree on is defined here once (`CASTER_RADIUS_M`).
 """
 
 from __future__ import annotations
@@ -14,6 +16,10 @@ import math
 from typing import ClassVar, Self
 
 from robot.errors import UserError
+
+CASTER_RADIUS_M = 0.02
+"""The caster as MuJoCo and Drake both model it: a smooth sphere of this radius at C2 (the paper's
+support 2 is a point). One value, so that both engines run the same robot."""
 
 
 class Settings:
