@@ -59,6 +59,37 @@ def items(ctx, crits=None) -> dict:
     return {"verdicts": O.verdict_items(q, ctx.family)}
 
 
+def run_questions(s: Section, ctx, crits) -> None:
+    """The questions of `crits` on the runs (a row per case and metric)."""
+    t = W.run_table(ctx.q, crits, exclude=set(ctx.family))
+    if t is not None:
+        s.add(t)
+        ctx.shown |= W.pairs_of(ctx.q[ctx.q["case"].isin(set(t.df["case"]))], crits)
+
+
+def ramp_questions(s: Section, ctx, crits) -> None:
+    """The ramp x criterion table of `crits`, and the sentence of every outcome that needs one."""
+    t, notes = W.ramp_table(ctx.q, ctx.tables["boundaries"], crits)
+    if t is not None:
+        s.add(t)
+        s.items(notes)
+        ctx.shown |= W.pairs_of(ctx.q[ctx.q["case"].isin(set(ctx.family))], crits)
+
+
+def opening(ctx, id: str, title: str, method: str, crits: tuple = ()) -> Section:
+    """A section on the paper's results as each begins: what it judges and plots (`method`), the links
+    to the study's recordings filed under its `id` and, for the criteria `crits`, what their metrics
+    are and every question of them (on the runs, then on the ramps)."""
+    s = Section(id, title)
+    s.p(method)
+    s.p(R.recordings(ctx.study, id))
+    if crits:
+        s.p(W.meanings(ctx.q, crits))
+        run_questions(s, ctx, crits)
+        ramp_questions(s, ctx, crits)
+    return s
+
+
 def sec_summary(ctx) -> Section:
     s = Section("summary", "Summary")
     s.p(T.tested(ctx.q, len(ctx.v), ctx.summary, ctx.tables["boundaries"], set(ctx.family)))
@@ -109,37 +140,6 @@ def sec_eq3(ctx) -> Section:
         fig.caption = ("Step-steer transient (a step in U1 - U2 at 3 s): yaw rate and lateral load difference of "
                        "every model and engine that ran it. " + T.steer_sentence(gy))
         s.add(fig)
-    return s
-
-
-def run_questions(s: Section, ctx, crits) -> None:
-    """The questions of `crits` on the runs (a row per case and metric)."""
-    t = W.run_table(ctx.q, crits, exclude=set(ctx.family))
-    if t is not None:
-        s.add(t)
-        ctx.shown |= W.pairs_of(ctx.q[ctx.q["case"].isin(set(t.df["case"]))], crits)
-
-
-def ramp_questions(s: Section, ctx, crits) -> None:
-    """The ramp x criterion table of `crits`, and the sentence of every outcome that needs one."""
-    t, notes = W.ramp_table(ctx.q, ctx.tables["boundaries"], crits)
-    if t is not None:
-        s.add(t)
-        s.items(notes)
-        ctx.shown |= W.pairs_of(ctx.q[ctx.q["case"].isin(set(ctx.family))], crits)
-
-
-def opening(ctx, id: str, title: str, method: str, crits: tuple = ()) -> Section:
-    """A section on the paper's results as each begins: what it judges and plots (`method`), the links
-    to the study's recordings filed under its `id` and, for the criteria `crits`, what their metrics
-    are and every question of them (on the runs, then on the ramps)."""
-    s = Section(id, title)
-    s.p(method)
-    s.p(R.recordings(ctx.study, id))
-    if crits:
-        s.p(W.meanings(ctx.q, crits))
-        run_questions(s, ctx, crits)
-        ramp_questions(s, ctx, crits)
     return s
 
 
