@@ -36,12 +36,15 @@ Derivations: ``docs/model.md`` (section "What the reduced model leaves out") and
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.optimize import brentq
 
 from analytic import equations as eq
 from analytic.dynamics import accelerations_C1
 from robot.params import Params
+from robot.records import Record
 
 
 def product_of_inertia_xz(p: Params) -> float:
@@ -122,13 +125,24 @@ def steady_turn(p: Params, radius: float, VOmega):
     return V, V / radius
 
 
-def steady_onsets(p: Params, radius: float, q_max: float = 200.0, split: str = "equal") -> dict:
-    """Predicted onsets, as V |Omega| (m/s^2), of a steady left turn of A on a circle of `radius`:
+@dataclass(frozen=True)
+class SteadyOnsets(Record):
+    """Predicted onsets of a steady turn (`steady_onsets`), as V |Omega| (m/s^2): ``eq8_slip`` and
+    ``eq13_liftoff`` (the paper's, independent of the radius), ``ext_slip`` (the first wheel over
+    its friction budget, 8-ext, with its ``ext_slip_wheel`` and ``ext_slip_kind``) and
+    ``ext_liftoff`` (the inner wheel's 5-ext load reaches 0); NaN where there is none."""
 
-    ``eq8_slip`` and ``eq13_liftoff`` (the paper's, independent of the radius),
-    ``ext_slip`` (first wheel over its friction budget, 8-ext, and which wheel),
-    ``ext_liftoff`` (inner wheel's 5-ext load reaches 0; NaN if it never does below q_max).
-    """
+    eq8_slip: float
+    eq13_liftoff: float
+    ext_liftoff: float
+    ext_slip: float
+    ext_slip_wheel: int | None = None
+    ext_slip_kind: str | None = None
+
+
+def steady_onsets(p: Params, radius: float, q_max: float = 200.0, split: str = "equal") -> SteadyOnsets:
+    """Predicted onsets of a steady left turn of A on a circle of `radius` (`SteadyOnsets`; the
+    5-ext lift-off is searched below `q_max`)."""
 
     def util_max(q):
         V, Om = steady_turn(p, radius, q)
@@ -139,19 +153,17 @@ def steady_onsets(p: Params, radius: float, q_max: float = 200.0, split: str = "
         V, Om = steady_turn(p, radius, q)
         return float(normal_forces_ext(p, V, Om, 0.0, 0.0)[1])
 
-    out = {"eq8_slip": float(eq.slip_boundary_VOmega_eq8(p)),
-           "eq13_liftoff": float(eq.liftoff_boundary_VOmega_eq13(p))}
-    out["ext_liftoff"] = float(brentq(inner_load, 1e-9, q_max)) if inner_load(q_max) < 0 else float("nan")
-    hi = out["ext_liftoff"] * (1 - 1e-9) if np.isfinite(out["ext_liftoff"]) else q_max
-    out["ext_slip"] = float(brentq(lambda q: util_max(q) - 1.0, 1e-9, hi)) if util_max(hi) > 1 else float("nan")
-    out["ext_slip_wheel"] = out["ext_slip_kind"] = None
-    if np.isfinite(out["ext_slip"]):
-        V, Om = steady_turn(p, radius, out["ext_slip"])
+    ext_liftoff = float(brentq(inner_load, 1e-9, q_max)) if inner_load(q_max) < 0 else float("nan")
+    hi = ext_liftoff * (1 - 1e-9) if np.isfinite(ext_liftoff) else q_max
+    ext_slip = float(brentq(lambda q: util_max(q) - 1.0, 1e-9, hi)) if util_max(hi) > 1 else float("nan")
+    wheel = kind = None
+    if np.isfinite(ext_slip):
+        V, Om = steady_turn(p, radius, ext_slip)
         u1, u2 = utilisation_ext(p, V, Om, 0.0, 0.0, split)
         k = 0 if u1 >= u2 else 1
         N1, N2, _ = normal_forces_ext(p, V, Om, 0.0, 0.0)
         F = wheel_floor_forces(p, V, Om, 0.0, 0.0, N1, N2, split)
         Fx, Fy = F[2 * k], F[2 * k + 1]
-        out["ext_slip_wheel"] = k + 1
-        out["ext_slip_kind"] = "longitudinal_slip" if abs(Fx) > abs(Fy) else "lateral_slip"
-    return out
+        wheel, kind = k + 1, "longitudinal_slip" if abs(Fx) > abs(Fy) else "lateral_slip"
+    return SteadyOnsets(float(eq.slip_boundary_VOmega_eq8(p)), float(eq.liftoff_boundary_VOmega_eq13(p)),
+                        ext_liftoff, ext_slip, wheel, kind)

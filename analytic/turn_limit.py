@@ -44,6 +44,7 @@ from scipy.optimize import brentq
 from analytic.extended import normal_forces_ext, utilisation_ext, wheel_floor_forces
 from robot.onsets import classify_direction
 from robot.params import Params
+from robot.records import Record
 
 Q_MAX = 400.0  # m/s^2: largest V |Omega| searched (far beyond any robot of the study's ranges)
 BINDINGS = ("lateral_capacity", "inner_traction", "outer_traction", "none")
@@ -118,19 +119,34 @@ def _first_crossing(fn, q_max: float = Q_MAX) -> float:
     return float("nan")
 
 
-def turn_limit(p: Params, radius: float, alpha: float = 0.0) -> dict:
-    """The determinate limit of a left turn on `radius` (m) with dV/dt = `alpha` (m/s^2).
+@dataclass(frozen=True)
+class TurnLimit(Record):
+    """The determinate limit of a turn (`turn_limit`): ``VOmega`` (m/s^2, NaN if the turn holds up
+    to Q_MAX), ``binding`` (one of BINDINGS), ``wheel`` (1 or 2: the wheel whose slide the binding
+    constraint predicts first; for ``lateral_capacity`` both slide, and ``wheel`` is the inner one),
+    ``kind1``, ``kind2`` (the predicted slip direction of each wheel past the limit: the direction
+    of its force on its circle, classified by `robot.onsets.classify_direction`) and the loads,
+    forces and friction capacities at the limit (None where there is no limit)."""
 
-    Returns ``VOmega`` (m/s^2, NaN if the turn holds up to Q_MAX), ``binding`` (one of BINDINGS),
-    ``wheel`` (1 or 2: the wheel whose slide the binding constraint predicts first; for
-    ``lateral_capacity`` both slide, and ``wheel`` is the inner one), ``kind1``, ``kind2`` (the
-    predicted slip direction of each wheel past the limit: the direction of its force on its
-    circle, classified by `robot.onsets.classify_direction`) and the forces at the limit.
-    """
+    VOmega: float
+    binding: str = "none"
+    wheel: int | None = None
+    kind1: str | None = None
+    kind2: str | None = None
+    N1_N: float | None = None
+    N2_N: float | None = None
+    Fx1_N: float | None = None
+    Fx2_N: float | None = None
+    Fy_N: float | None = None
+    c1_N: float | None = None
+    c2_N: float | None = None
+
+
+def turn_limit(p: Params, radius: float, alpha: float = 0.0) -> TurnLimit:
+    """The determinate limit of a left turn on `radius` (m) with dV/dt = `alpha` (m/s^2)."""
     q = _first_crossing(lambda x: _margin(p, radius, alpha, x))
-    out = {"VOmega": q, "binding": "none", "wheel": None, "kind1": None, "kind2": None}
     if not math.isfinite(q):
-        return out
+        return TurnLimit(q)
     st = turn_state(p, radius, q, alpha)
     m = st.margins()
     binding = min(m, key=m.get)
@@ -144,12 +160,20 @@ def turn_limit(p: Params, radius: float, alpha: float = 0.0) -> dict:
         wheel = inner if binding == "inner_traction" else 3 - inner
         kinds = [None, None]
         kinds[wheel - 1] = "longitudinal"
-    out.update(binding=binding, wheel=wheel, kind1=kinds[0], kind2=kinds[1], N1_N=st.N1, N2_N=st.N2,
-               Fx1_N=st.Fx1, Fx2_N=st.Fx2, Fy_N=st.Fy, c1_N=c[0], c2_N=c[1])
-    return out
+    return TurnLimit(q, binding, wheel, kinds[0], kinds[1], float(st.N1), float(st.N2), float(st.Fx1),
+                     float(st.Fx2), float(st.Fy), float(c[0]), float(c[1]))
 
 
-def first_saturation(p: Params, radius: float, alpha: float = 0.0, split: str = "equal") -> dict:
+@dataclass(frozen=True)
+class FirstSaturation(Record):
+    """Where the first wheel reaches its friction circle under a fixed lateral split: ``VOmega``
+    (m/s^2, NaN if none does below Q_MAX) and that ``wheel``."""
+
+    VOmega: float
+    wheel: int | None = None
+
+
+def first_saturation(p: Params, radius: float, alpha: float = 0.0, split: str = "equal") -> FirstSaturation:
     """The V |Omega| (m/s^2) at which the first wheel reaches its friction circle under a fixed
     lateral `split` ("equal" or "proportional", `analytic.extended.wheel_floor_forces`), and that
     wheel: the solver-dependent onset that a contact model with this split shows first."""
@@ -160,12 +184,21 @@ def first_saturation(p: Params, radius: float, alpha: float = 0.0, split: str = 
 
     q = _first_crossing(lambda x: 1.0 - max(float(u) for u in util(x)))
     if not math.isfinite(q):
-        return {"VOmega": q, "wheel": None}
+        return FirstSaturation(q)
     u1, u2 = util(q * (1 + 1e-9))
-    return {"VOmega": q, "wheel": 1 if float(u1) >= float(u2) else 2}
+    return FirstSaturation(q, 1 if float(u1) >= float(u2) else 2)
 
 
-def traction_at_liftoff(p: Params, radius: float, q_liftoff: float) -> dict:
+@dataclass(frozen=True)
+class TractionAtLiftoff(Record):
+    """What the inner wheel must transmit where its load reaches zero (`traction_at_liftoff`)."""
+
+    Fx_inner_N: float
+    N_inner_N: float
+    N_caster_N: float
+
+
+def traction_at_liftoff(p: Params, radius: float, q_liftoff: float) -> TractionAtLiftoff:
     """What the inner wheel must transmit where its load reaches zero (quasi-static, at the 5-ext
     lift-off V |Omega| = `q_liftoff`): its longitudinal force ``Fx_inner_N`` (the yaw moment's and
     the centripetal force's share: zero only for a = 0), its load ``N_inner_N`` (0) and the
@@ -173,5 +206,4 @@ def traction_at_liftoff(p: Params, radius: float, q_liftoff: float) -> dict:
     and no load slides before it lifts: a quasi-static turn lifts a wheel first only if Fx_inner = 0."""
     st = turn_state(p, radius, q_liftoff * (1 - 1e-9), 0.0)
     inner_Fx = st.Fx2 if st.N2 < st.N1 else st.Fx1
-    return {"Fx_inner_N": float(inner_Fx), "N_inner_N": float(min(st.N1, st.N2)),
-            "N_caster_N": float(p.M * p.g - 2 * p.Ns)}
+    return TractionAtLiftoff(float(inner_Fx), float(min(st.N1, st.N2)), float(p.M * p.g - 2 * p.Ns))

@@ -6,12 +6,16 @@ it), and how far the verdict's value moves when it is dropped (computed, not sta
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.optimize import brentq
 
 from analytic.extended import ASSUMPTIONS, normal_forces_ext
 from compare import metrics
+from compare.rows import RampPredictions
 from robot.params import Params
+from robot.records import Record
 from robot.results import RunResult
 
 # the assumptions, what they mean, whether the paper's robot has them and whether the two engines
@@ -31,7 +35,24 @@ DESCRIPTION = {
 LIFTOFF_Q_MAX = 200.0  # m/s^2: the 13-ext root is searched below this (as analytic.extended.steady_onsets)
 
 
-def _dropped(name: str) -> dict:
+@dataclass(frozen=True)
+class AssumptionRow(Record):
+    """One assumption and one verdict it enters (summary.json ``assumptions``): what it is, whether
+    the physical robot has it and the engines share it, and the verdict's value with it and without
+    it (``moves_by``: the difference; relative for a V |Omega|)."""
+
+    assumption: str
+    what: str
+    physical_robot_has_it: str
+    both_engines_share_it: str
+    used_by: str
+    verdict: str
+    value_as_used: float | None
+    value_dropped: float | None
+    moves_by: float | None
+
+
+def _dropped(name: str) -> dict[str, bool]:
     return {name: not ASSUMPTIONS[name]}
 
 
@@ -42,31 +63,28 @@ def _ext_liftoff(p: Params, radius: float, **assume) -> float:
     return float(brentq(inner, 1e-9, LIFTOFF_Q_MAX)) if inner(LIFTOFF_Q_MAX) < 0 else float("nan")
 
 
-def table(p: Params, steer: RunResult | None, liftoff_params: dict | None, radius: float = 1.0) -> list[dict]:
+def table(p: Params, steer: RunResult | None, liftoff: RampPredictions | None) -> list[AssumptionRow]:
     """One row per assumption and verdict: 5-ext's N_rms_over_Ns on the step-steer run `steer`
-    (MuJoCo), and 13-ext's predicted lift-off on the lift-off ramp (`liftoff_params`: h, f, a), with
-    and without the assumption."""
+    (MuJoCo), and 13-ext's predicted lift-off on the lift-off ramp (`liftoff`: its h, f, a and
+    radius), with and without the assumption."""
     rows = []
     for name, (what, physical, shared) in DESCRIPTION.items():
-        base = {"assumption": name, "what": what, "physical_robot_has_it": physical, "both_engines_share_it": shared,
-                "used_by": "5-ext, 13-ext, turn-limit"}
+        base = (name, what, physical, shared, "5-ext, 13-ext, turn-limit")
         if steer is not None:
             sel = steer.t > 0.1
             meas = (steer["N1_N"], steer["N2_N"])
             vals = [metrics.force_errors(p, metrics.eq5_on_engine_state(p, steer, "5-ext", **assume), meas,
-                                         sel)["N_rms_over_Ns"] for assume in ({}, _dropped(name))]
-            rows.append({**base, "verdict": f"5-ext N_rms_over_Ns, {steer.scenario} ({steer.model})",
-                         "value_as_used": vals[0], "value_dropped": vals[1], "moves_by": vals[1] - vals[0]})
-        if liftoff_params:
-            q = p.replace(**liftoff_params)
-            vals = [_ext_liftoff(q, radius, **assume) for assume in ({}, _dropped(name))]
-            rows.append({**base, "verdict": "13-ext lift-off V|Omega| (m/s^2), lift-off ramp "
-                                            + " ".join(f"{k}={v:g}" for k, v in liftoff_params.items()),
-                         "value_as_used": vals[0], "value_dropped": vals[1],
-                         "moves_by": (vals[1] / vals[0] - 1.0) if vals[0] else None})
-    rows.append({"assumption": "lateral_split", "what": "none: the determinate limit takes whichever split of the "
-                 "lateral force keeps both wheels inside their circles", "physical_robot_has_it": "-",
-                 "both_engines_share_it": "no: each engine's solver splits differently (first saturation)",
-                 "used_by": "turn-limit", "verdict": "turn-limit onset_ratio", "value_as_used": None,
-                 "value_dropped": None, "moves_by": 0.0})
+                                         sel).N_rms_over_Ns for assume in ({}, _dropped(name))]
+            rows.append(AssumptionRow(*base, f"5-ext N_rms_over_Ns, {steer.scenario} ({steer.model})", vals[0],
+                                      vals[1], vals[1] - vals[0]))
+        if liftoff is not None:
+            q = p.replace(h=liftoff.h_m, f=liftoff.f, a=liftoff.a_m)
+            vals = [_ext_liftoff(q, liftoff.radius_m, **assume) for assume in ({}, _dropped(name))]
+            rows.append(AssumptionRow(*base, "13-ext lift-off V|Omega| (m/s^2), lift-off ramp "
+                                      f"h={liftoff.h_m:g} f={liftoff.f:g} a={liftoff.a_m:g}", vals[0], vals[1],
+                                      (vals[1] / vals[0] - 1.0) if vals[0] else None))
+    rows.append(AssumptionRow("lateral_split", "none: the determinate limit takes whichever split of the lateral "
+                              "force keeps both wheels inside their circles", "-",
+                              "no: each engine's solver splits differently (first saturation)", "turn-limit",
+                              "turn-limit onset_ratio", None, None, 0.0))
     return rows

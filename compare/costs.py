@@ -7,6 +7,7 @@ on it), so rough relative figures are enough: simulated seconds times a per-mode
 from __future__ import annotations
 
 from compare import runners
+from compare.points import DeltaPoint, RampPoint, RunPoint
 from robot.scenarios import get
 
 # wall time per simulated second, relative to a MuJoCo run's, from `diffdrive bench` (reference
@@ -17,14 +18,11 @@ SIM_COST = {"mujoco": 1.0, "analytic": 2.7, "analytic-consistent": 2.7, "drake":
 RUNS_PER_DELTA_POINT = 2  # the U0 recalibration's usual number of runs (compare.delta_sweep)
 
 
-def point_cost(pt: dict) -> float:
+def point_cost(pt: RunPoint | DeltaPoint | RampPoint) -> float:
     """Estimated relative wall time of a study point: a run, a delta-sweep point or a ramp."""
-    if pt["kind"] == "run":
-        return SIM_COST[pt["model"]] * get(pt["scenario"], runners.params_of(pt)).duration_s
-    if pt["kind"] == "delta":
-        return SIM_COST[pt["model"]] * RUNS_PER_DELTA_POINT * pt["T_target"]
-    if pt["kind"] == "ramp":
-        rp, _ = runners.ramp_for(runners.params_of(pt), pt["radius"], pt.get("rate_factor", 1.0),
-                                 pt.get("family") == "liftoff")
-        return SIM_COST[pt.get("engine", "mujoco")] * rp.duration_s
-    raise ValueError(pt["kind"])
+    if isinstance(pt, RunPoint):
+        return SIM_COST[pt.model] * get(pt.scenario, pt.p).duration_s
+    if isinstance(pt, DeltaPoint):
+        return SIM_COST[pt.model] * RUNS_PER_DELTA_POINT * pt.T_target_s
+    plan = runners.ramp_for(pt.p, pt.radius_m, pt.rate_factor, pt.family == "liftoff")
+    return SIM_COST[pt.engine] * plan.ramp.duration_s

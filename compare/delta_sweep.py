@@ -12,10 +12,14 @@ returned (no run is repeated).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from compare import metrics, runners
+from compare.points import DeltaPoint
 from robot.errors import UserError
 from robot.params import Params
+from robot.records import Record
+from robot.results import RunResult
 from robot.scenarios import get
 
 # the recalibrated run's traversal time must match the target to this, s: 1 ms is 1/8000 of the
@@ -51,23 +55,39 @@ def time_slope(p: Params, U0: float, delta: float, T: float) -> float:
     return -(T - tau * reached) / (reached * (U0 - held))
 
 
-def point(pt: dict) -> dict:
-    """pt: {model, delta, T_target, params (the robot's overrides of the paper's)}: recalibrate U0,
-    return the run's metrics."""
-    base = Params().replace(**pt.get("params", {}))
-    p = base.replace(delta=pt["delta"])
-    scenario = get("s-curve", base)
+@dataclass(frozen=True)
+class DeltaRow(Record):
+    """One point of Fig. 5 (summary.json ``delta_sweep``): the model, delta, the recalibrated U0,
+    the traversal time it reached, mean and max abs(Delta), the root finding's iterations and
+    whether the sensor lost the line."""
 
-    def run(U0):
-        res = runners.run(pt["model"], p.replace(U0=U0), scenario)
-        err = metrics.traversal_time(res, scenario.x_stop) - pt["T_target"]
+    model: str
+    delta_m: float
+    U0_V: float
+    T_s: float
+    mean_abs_Delta_m: float
+    max_abs_Delta_m: float
+    iterations: int
+    line_lost: bool
+
+
+def point(pt: DeltaPoint) -> DeltaRow:
+    """Recalibrate U0 for the point's delta and return the run's metrics."""
+    base = pt.p
+    p = base.replace(delta=pt.delta_m)
+    scenario = get("s-curve", base)
+    what = f"delta = {pt.delta_m} m, {pt.model}"
+
+    def run(U0: float) -> tuple[RunResult, float]:
+        res = runners.run(pt.model, p.replace(U0=U0), scenario)
+        err = metrics.traversal_time(res, scenario.x_stop) - pt.T_target_s
         if not math.isfinite(err):
-            raise UserError(f"delta = {pt['delta']} m, {pt['model']}: no traversal time at U0 = {U0:.4f} V")
+            raise UserError(f"{what}: no traversal time at U0 = {U0:.4f} V")
         return res, err
 
-    U0 = pt.get("U0_guess") or u0_guess(base, pt["delta"])
+    U0 = u0_guess(base, pt.delta_m)
     res, err = run(U0)
-    slope = time_slope(p, U0, pt["delta"], err + pt["T_target"])
+    slope = time_slope(p, U0, pt.delta_m, err + pt.T_target_s)
     iterations = 0
     while abs(err) > TIME_SOLVE_TOL and iterations < MAX_ITER:
         iterations += 1
@@ -76,10 +96,9 @@ def point(pt: dict) -> dict:
         if U0_next != U0 and err_next != err:
             slope = (err_next - err) / (U0_next - U0)  # secant through the last two runs
         U0, res, err = U0_next, res_next, err_next
-    T = err + pt["T_target"]
+    T = err + pt.T_target_s
     if abs(err) > TIME_MATCH_TOL:
-        raise UserError(f"delta = {pt['delta']} m, {pt['model']}: U0 recalibration did not reach the target time "
-                        f"({T:.4f} s vs {pt['T_target']:.4f} s after {iterations} iterations)")
-    return {"model": pt["model"], "delta_m": pt["delta"], "U0_V": float(U0), "T_s": T,
-            "mean_abs_Delta_m": metrics.mean_abs_delta(res), "max_abs_Delta_m": float(abs(res["Delta_m"]).max()),
-            "iterations": iterations, "line_lost": bool(res.events_of("line_lost"))}
+        raise UserError(f"{what}: U0 recalibration did not reach the target time "
+                        f"({T:.4f} s vs {pt.T_target_s:.4f} s after {iterations} iterations)")
+    return DeltaRow(pt.model, pt.delta_m, float(U0), T, metrics.mean_abs_delta(res),
+                    float(abs(res["Delta_m"]).max()), iterations, bool(res.events_of("line_lost")))

@@ -14,7 +14,7 @@ The folder (``DIR``):
 * ``summary.json``: ``folder_kind: envelope``, the robot, the radii, counts, code version (written
   first, so that a killed run's folder is recognised and resumed; rewritten at the end);
 * ``points/<key>.json``: every finished engine point, stored the moment it arrives
-  (`compare.map_grid.Store`; a killed run resumes without running a finished point again);
+  (`compare.store.Store`; a killed run resumes without running a finished point again);
 * ``envelope.csv``: one row per radius (docs/envelope.md has the schema); no timings, so a resumed
   run writes the same file as an uninterrupted one.
 
@@ -28,17 +28,20 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from analytic import equations as eq
-from analytic.turn_limit import turn_limit
-from compare import map_grid, runners, validity_map
+from analytic.turn_limit import TurnLimit, turn_limit
+from compare import runners, validity_map
+from compare.points import RampPoint
+from compare.store import StoredPoint, code_version
 from robot.errors import UserError
 from robot.params import Params
+from robot.records import Record
 from robot.results import json_ready, versions
 from robot.staging import staged
 
@@ -63,26 +66,46 @@ MAX_ENGINE_RADII = 16  # each is one ramp per engine
 
 
 @dataclass(frozen=True)
-class Envelope:
-    """A finished envelope: the robot (`Params.to_dict`), one row per radius (the columns of
-    ``envelope.csv``) and the run's bookkeeping."""
+class LimitRow(Record):
+    """One radius of the envelope (`limit_row`): the determinate limit with its binding constraint
+    and wheel, eq. (8)'s and eq. (13)'s boundaries, each as V |Omega| and as a speed of A."""
 
-    params: dict
-    rows: tuple[dict, ...]
+    radius_m: float
+    curvature_1_m: float
+    limit_VOmega_m_s2: float
+    limit_V_m_s: float
+    limit_binding: str
+    limit_wheel: int | None
+    eq8_VOmega_m_s2: float
+    eq8_V_m_s: float
+    eq13_VOmega_m_s2: float
+    eq13_V_m_s: float
+
+
+@dataclass(frozen=True)
+class Envelope(Record):
+    """A finished envelope: the robot, its table (one row per radius: the columns of
+    ``envelope.csv``), the engine radii, the code version, the failed engine points, the robot's
+    parameter file (``source``) and the number of engine points."""
+
+    p: Params
+    table: pd.DataFrame
     engine_radii: tuple[float, ...]
     code_version: str
-    failed: int = 0
-    meta: dict = field(default_factory=dict)
+    failed: int
+    source: str | None
+    engine_points: int
 
     def to_pandas(self) -> pd.DataFrame:
-        df = pd.DataFrame(list(self.rows))
+        df = self.table.copy()
         if "limit_wheel" in df:  # 1 or 2, empty where no constraint binds
             df["limit_wheel"] = df["limit_wheel"].astype("Int64")
         return df
 
     def to_dict(self) -> dict:
-        return {"params": self.params, "rows": list(self.rows), "engine_radii": list(self.engine_radii),
-                "code_version": self.code_version, "failed": self.failed, **self.meta}
+        return {"params": self.p.to_dict(), "rows": self.table.to_dict("records"),
+                "engine_radii": list(self.engine_radii), "code_version": self.code_version, "failed": self.failed,
+                "source": self.source, "engine_points": self.engine_points}
 
 
 # ---- inputs -------------------------------------------------------------------------------------
@@ -156,64 +179,70 @@ def _speed(q: float | None, R: float) -> float:
     return math.sqrt(q * R)
 
 
-def limit_row(p: Params, R: float) -> dict:
+def limit_row(p: Params, R: float) -> LimitRow:
     """One radius of the envelope: the steady turn's determinate limit with its binding constraint,
     eq. (8)'s and eq. (13)'s boundaries, each as V |Omega| (m/s^2) and as a speed of A (m/s). Straight
     ahead (R = inf) no steady motion slides: V_max = inf, binding "none"."""
     q8, q13 = float(eq.slip_boundary_VOmega_eq8(p)), float(eq.liftoff_boundary_VOmega_eq13(p))
-    lim = turn_limit(p, R) if math.isfinite(R) else {"VOmega": math.nan, "binding": "none", "wheel": None}
-    q = lim["VOmega"]
-    return {"radius_m": R, "curvature_1_m": 1.0 / R, "limit_VOmega_m_s2": q, "limit_V_m_s": _speed(q, R),
-            "limit_binding": lim["binding"], "limit_wheel": lim["wheel"],
-            "eq8_VOmega_m_s2": q8, "eq8_V_m_s": _speed(q8, R), "eq13_VOmega_m_s2": q13, "eq13_V_m_s": _speed(q13, R)}
+    lim = turn_limit(p, R) if math.isfinite(R) else TurnLimit(math.nan)
+    q = lim.VOmega
+    return LimitRow(R, 1.0 / R, q, _speed(q, R), lim.binding, lim.wheel, q8, _speed(q8, R), q13, _speed(q13, R))
 
 
-def _numeric_changes(p: Params) -> dict:
-    """The robot as a map point's ``params``: the numeric fields that differ from the paper's (the
-    ramps and the engines do not use eq. (3)'s `gyroscopic` reading)."""
+def _ramp_robot(p: Params) -> Params:
+    """The robot as its ramps run it: the numeric fields that differ from the paper's (the ramps and
+    the engines do not use eq. (3)'s `gyroscopic` reading)."""
     paper = Params().to_dict()
-    return {k: v for k, v in p.to_dict().items() if not isinstance(v, str) and v != paper[k]}
+    return Params().replace(**{k: v for k, v in p.to_dict().items() if not isinstance(v, str) and v != paper[k]})
 
 
-def engine_points(p: Params, radii: list[float]) -> list[dict]:
+def engine_points(p: Params, radii: list[float]) -> list[RampPoint]:
     """One map ramp point per engine radius and engine (every radius checked first: a ramp needs an
     onset below the search bound, `compare.runners.ramp_for`)."""
     for R in radii:
         runners.ramp_for(p, R)
-    params = _numeric_changes(p)
-    return [{"kind": "ramp", "family": "envelope", "params": params, "radius": R, "engine": e}
-            for R in radii for e in ENGINES]
+    q = _ramp_robot(p)
+    return [RampPoint("envelope", q, R, e) for R in radii for e in ENGINES]
 
 
-def _engine_columns(p: Params, R: float, records: dict[str, dict]) -> dict:
+def _engine_columns(p: Params, R: float, records: dict[str, StoredPoint]) -> dict[str, object]:
     """The engine radius's columns: the limit at the ramp's dV/dt the engines are judged against,
     and per engine its observed sliding onset, the ratio limit / onset, its tolerance and whether
     the ratio lies within it (the map's row, `compare.validity_map.evaluate`)."""
-    rp, pred = runners.ramp_for(p, R)
-    out = {"engine_radius": True, "ramp_dVdt_m_s2": rp.alpha, "ramp_limit_VOmega_m_s2": pred["limit"]["VOmega"],
-           "ramp_limit_V_m_s": _speed(pred["limit"]["VOmega"], R)}
+    plan = runners.ramp_for(p, R)
+    out = {"engine_radius": True, "ramp_dVdt_m_s2": plan.ramp.alpha, "ramp_limit_VOmega_m_s2": plan.limit.VOmega,
+           "ramp_limit_V_m_s": _speed(plan.limit.VOmega, R)}
     for e in ENGINES:
-        rec = records.get(e) or {}
-        row = rec.get("row") or {}
-        kind = row.get("sliding_onset_kind")
-        q = row.get("sliding_onset_VOmega_m_s2") if kind not in (None, "none", "liftoff") else None
-        ratio, tol = row.get("limit_onset_ratio"), row.get("onset_tolerance")
+        rec = records.get(e)
+        row = rec.row if rec is not None else None
+        if row is None:
+            out.update(_blank_columns(e))
+            out[f"{e}_error"] = rec.error if rec is not None else None
+            continue
+        kind = row.sliding_onset_kind
+        q = row.sliding_onset_VOmega_m_s2 if kind not in (None, "none", "liftoff") else None
+        ratio, tol = row.limit_onset_ratio, row.onset_tolerance
         within = abs(ratio - 1.0) <= tol if ratio is not None and tol is not None else None
         out.update({f"{e}_onset_VOmega_m_s2": q, f"{e}_onset_V_m_s": _speed(q, R) if q is not None else None,
-                    f"{e}_onset_kind": kind, f"{e}_sliding_mode": row.get("sliding_mode"),
-                    f"{e}_binding_matches": row.get("binding_matches"), f"{e}_limit_status": row.get("limit_status"),
+                    f"{e}_onset_kind": kind, f"{e}_sliding_mode": row.sliding_mode,
+                    f"{e}_binding_matches": row.binding_matches, f"{e}_limit_status": row.limit_status,
                     f"{e}_limit_onset_ratio": ratio,
-                    f"{e}_onset_tolerance": tol, f"{e}_within_tolerance": within, f"{e}_error": rec.get("error")})
+                    f"{e}_onset_tolerance": tol, f"{e}_within_tolerance": within, f"{e}_error": rec.error})
     return out
 
 
-def _blank_engine_columns() -> dict:
+ENGINE_COLUMNS = ("onset_VOmega_m_s2", "onset_V_m_s", "onset_kind", "sliding_mode", "binding_matches",
+                  "limit_status", "limit_onset_ratio", "onset_tolerance", "within_tolerance", "error")
+
+
+def _blank_columns(engine: str) -> dict[str, None]:
+    return {f"{engine}_{c}": None for c in ENGINE_COLUMNS}
+
+
+def _blank_engine_columns() -> dict[str, object]:
     out = {"engine_radius": False, "ramp_dVdt_m_s2": None, "ramp_limit_VOmega_m_s2": None, "ramp_limit_V_m_s": None}
     for e in ENGINES:
-        out.update({f"{e}_{c}": None for c in ("onset_VOmega_m_s2", "onset_V_m_s", "onset_kind", "sliding_mode",
-                                                "binding_matches", "limit_status", "limit_onset_ratio",
-                                                "onset_tolerance",
-                                                "within_tolerance", "error")})
+        out.update(_blank_columns(e))
     return out
 
 
@@ -248,23 +277,22 @@ def run_envelope(p: Params, out_dir: Path, radii: list[float] | None = None,
         if not R > p.l:
             raise UserError(f"radius {R:g} m must exceed l = {p.l:g} m (both wheels rolling forward)")
     points = engine_points(p, engine_radii)  # every ramp checked before any run
-    version = map_grid.code_version()
+    version = code_version()
     head = {"params": p.to_dict(), "source": source, "radii_m": radii, "engine_radii_m": engine_radii,
             "engines": list(ENGINES), "code_version": version, "complete": False}
     out_dir.mkdir(parents=True, exist_ok=True)
     if not resumed:
         _write_marker(out_dir, head)
     records = validity_map.run_stored(out_dir, points, version, "envelope", jobs, executor, scheduler)
-    by_radius: dict[float, dict[str, dict]] = {}
+    by_radius: dict[float, dict[str, StoredPoint]] = {}
     for pt, rec in zip(points, records, strict=True):
-        by_radius.setdefault(pt["radius"], {})[pt["engine"]] = rec
+        by_radius.setdefault(pt.radius_m, {})[pt.engine] = rec
     rows = []
     for R in sorted(set(radii) | set(engine_radii)):
         extra = _engine_columns(p, R, by_radius[R]) if R in by_radius else _blank_engine_columns()
-        rows.append({**limit_row(p, R), **extra})
-    failed = sum(1 for rec in records if rec["error"] is not None)
-    env = Envelope(p.to_dict(), tuple(rows), tuple(engine_radii), version, failed,
-                   {"source": source, "engine_points": len(points)})
+        rows.append({**limit_row(p, R).to_dict(), **extra})
+    failed = sum(1 for rec in records if rec.error is not None)
+    env = Envelope(p, pd.DataFrame(rows), tuple(engine_radii), version, failed, source, len(points))
     with staged() as outputs:  # the table and its summary together, or neither
         env.to_pandas().to_csv(outputs.file(out_dir / CSV), index=False)
         outputs.file(out_dir / SUMMARY).write_text(_summary_text(

@@ -1,7 +1,7 @@
 """Running many independent points (sweeps) in parallel, with progress and failures kept.
 
 `run_points(fn, points, jobs)` calls the module-level function `fn(point)` for every point (a
-picklable dict) and returns one `Outcome` per point, in input order. A point that raises is
+picklable record, `compare.points`) and returns one `Outcome` per point, in input order. A point that raises is
 reported on stderr and recorded with its error; the other points still finish. With `cost` (an
 estimate of each point's run time, any unit), the workers take the points longest first, so that
 no long point starts last while the other workers idle (the results do not change).
@@ -31,12 +31,19 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Generic, TypeVar
 
 from robot.errors import UserError
+from robot.records import Record
+
+if TYPE_CHECKING:
+    from distributed import Client
+
+P = TypeVar("P", bound=Record)  # a work point
+R = TypeVar("R")  # what the work function returns for it
 
 EXECUTORS = ("local", "dask")
 # s: how long to wait for the scheduler to answer and for its first worker to show up
@@ -49,9 +56,12 @@ WATCHDOG_S = 1.0  # s: how often a worker checks that its parent still runs (whe
 
 
 @dataclass
-class Outcome:
-    point: dict
-    value: Any = None
+class Outcome(Generic[P, R]):
+    """One point's outcome: its value (what the work function returned: a record or a run result),
+    or the error it raised, and its wall time (s). Filled in as the point finishes."""
+
+    point: P
+    value: R | None = None
     error: str | None = None
     wall_s: float = 0.0
 
@@ -60,7 +70,7 @@ class Outcome:
         return self.error is None
 
 
-def _timed(fn, point):
+def _timed(fn: Callable[[P], R], point: P) -> tuple[R | None, str | None, float]:
     t0 = time.perf_counter()
     try:
         return fn(point), None, time.perf_counter() - t0
@@ -71,14 +81,15 @@ def _timed(fn, point):
         return None, f"{type(exc).__name__}: {exc} (at {tb.filename}:{tb.lineno})", time.perf_counter() - t0
 
 
-def _default_describe(pt: dict) -> str:
-    return ", ".join(f"{k}={v}" for k, v in pt.items())
+def _default_describe(pt: Record) -> str:
+    describe = getattr(pt, "describe", None)
+    return describe() if callable(describe) else repr(pt)
 
 
-def run_points(fn: Callable[[dict], Any], points: list[dict], jobs: int = 1, label: str = "sweep",
-               describe: Callable[[dict], str] = _default_describe, executor: str = "local",
-               scheduler: str | None = None, cost: Callable[[dict], float] | None = None,
-               on_done: Callable[[Outcome], None] | None = None) -> list[Outcome]:
+def run_points(fn: Callable[[P], R], points: Sequence[P], jobs: int = 1, label: str = "sweep",
+               describe: Callable[[P], str] = _default_describe, executor: str = "local",
+               scheduler: str | None = None, cost: Callable[[P], float] | None = None,
+               on_done: Callable[[Outcome[P, R]], None] | None = None) -> list[Outcome[P, R]]:
     """Run `fn` on every point; one `Outcome` per point, in input order (see the module doc).
     `on_done(outcome)` is called in this process the moment each point's outcome arrives (to store
     it: nothing finished is lost if the run is killed later)."""
@@ -91,7 +102,7 @@ def run_points(fn: Callable[[dict], Any], points: list[dict], jobs: int = 1, lab
     outcomes = [Outcome(pt) for pt in points]
     n = len(points)
 
-    def report(i, k):
+    def report(i: int, k: int) -> None:
         o = outcomes[i]
         if on_done is not None:
             on_done(o)
@@ -205,7 +216,7 @@ def _probe(address: str, timeout_s: float) -> None:
                         f"({type(exc).__name__})") from None
 
 
-def dask_client(scheduler: str | None, timeout_s: float = DASK_CONNECT_TIMEOUT_S):
+def dask_client(scheduler: str | None, timeout_s: float = DASK_CONNECT_TIMEOUT_S) -> Client:
     """A `distributed.Client` on `scheduler` with at least one worker, or a UserError within
     about `timeout_s` (dask not installed, no address, a malformed one, scheduler unreachable,
     no worker)."""
@@ -231,7 +242,8 @@ def dask_client(scheduler: str | None, timeout_s: float = DASK_CONNECT_TIMEOUT_S
     return client
 
 
-def _run_dask(fn, points, order, outcomes, report, scheduler) -> None:
+def _run_dask(fn: Callable[[P], R], points: Sequence[P], order: list[int], outcomes: list[Outcome[P, R]],
+              report: Callable[[int, int], None], scheduler: str | None) -> None:
     client = dask_client(scheduler)
     try:
         from distributed import as_completed as dask_completed

@@ -1,5 +1,5 @@
-"""The validity map's grid and its point store: which robots and turns to run, and every finished
-point kept on disk under a key of everything that decides its result.
+"""The validity map's grid: which robots and turns to run (`Grid`, `points`); its finished points
+are kept by `compare.store`.
 
 Grid file (``diffdrive map --grid FILE.toml``; every value SI, as `robot.params.Params`):
 
@@ -25,34 +25,25 @@ a grid of more than `MAX_POINTS` points is refused, one of more than `WARN_POINT
 about (`size_note`), both with an estimate of the time from measured per-point costs
 (`POINT_COST_S`).
 
-Store: ``DIR/points/<key>.json``, one file per finished point, written atomically the moment the
-point's result reaches the parent process; the key hashes the point's full parameter set, turn
-radius, engine, engine and onset settings and the code version (a hash of the model and
-comparison sources), so a killed map resumes where it stopped, a changed grid reuses the points it
-shares, and changed code reruns everything.
 """
 
 from __future__ import annotations
 
-import hashlib
 import itertools
-import json
 import math
-import os
 import tomllib
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from compare import runners
+from compare import variants
+from compare.points import RampPoint
 from robot.errors import UserError
-from robot.onsets import DEFAULT as ONSETS
 from robot.params import Params
-from robot.results import json_ready
+from robot.records import Record
 
-ROOT = Path(__file__).resolve().parents[1]
-CODE_PACKAGES = ("robot", "analytic", "mujoco_model", "drake_model", "compare")
 # the default grid: the parameters that decide the verdicts over the issue's ranges, sized so that
 # the map finishes in well under 10 minutes at 2 jobs (~2000 s of MuJoCo ramps and the Drake subset)
 DEFAULT_GRID = {
@@ -62,13 +53,9 @@ DEFAULT_GRID = {
     "radius": [0.5, 1.0, 2.0],
 }
 DRAKE_SUBSETS = ("spread", "corners", "none", "all")
-# the resolution variants the map runs on a few nodes (`resolution_nodes`) to measure the onset
-# tolerance's contact-model and ramp-rate components, as the study does (compare.resolution): per
-# verdict engine its contact variants, and the ramp rate halved and doubled (MuJoCo); label ->
-# (the point's engine, rate factor, the engine whose onsets it measures)
-MAP_VARIANTS = {"mujoco-halfdt": ("mujoco-halfdt", 1.0, "mujoco"), "mujoco-soft": ("mujoco-soft", 1.0, "mujoco"),
-                "rate x0.5": ("mujoco", 0.5, None), "rate x2": ("mujoco", 2.0, None),
-                "drake-halfdt": ("drake-halfdt", 1.0, "drake"), "drake-stiff": ("drake-stiff", 1.0, "drake")}
+# the resolution variants (compare.variants: per verdict engine its contact variants, and the ramp
+# rate halved and doubled) run on a few nodes (`resolution_nodes`) to measure the onset tolerance's
+# contact-model and ramp-rate components, as the study does (compare.resolution)
 # Drake's contact variants (2-4x a Drake ramp's cost) on the first and the last resolution node only
 DRAKE_VARIANT_NODES = (0, -1)
 AXIS_LIMIT = 64  # values per axis: a typo like num = 1e6 is refused before any run
@@ -84,16 +71,6 @@ WARN_POINTS = 2_000
 # 13.2 s over 16; 260 s wall), and the same scaled by 111 s / 260 s, the map's wall unloaded
 # (docs/map.md): 0.43 s and 5.7 s
 POINT_COST_S = {"mujoco": (0.43, 1.0), "drake": (5.7, 13.2)}
-
-
-def code_version() -> str:
-    """A hash of every source file of the packages that decide a point's result."""
-    h = hashlib.sha256()
-    for package in CODE_PACKAGES:
-        for f in sorted((ROOT / package).glob("*.py")):
-            h.update(f.name.encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()[:16]
 
 
 def _axis(name: str, spec) -> list[float]:
@@ -116,7 +93,20 @@ def _axis(name: str, spec) -> list[float]:
     return [float(v) for v in values]
 
 
-def load_grid(file: Path | None) -> dict:
+Node = Mapping[str, float]  # a grid node: {axis: value}
+
+
+@dataclass(frozen=True)
+class Grid(Record):
+    """A map's grid: its ``axes`` ({name: values}: Params fields and ``radius``, m), the fixed
+    ``params`` and the Drake ``drake`` subset (one of DRAKE_SUBSETS)."""
+
+    axes: Mapping[str, tuple[float, ...]]
+    params: Mapping[str, float]
+    drake: str
+
+
+def load_grid(file: Path | None) -> Grid:
     """The grid (``axes``, ``params``, ``drake``) from a TOML file, or the default; every error (a
     typo, an invalid range, a grid too large, a robot the models refuse) is a UserError before any
     run."""
@@ -130,8 +120,8 @@ def load_grid(file: Path | None) -> dict:
     drake = {"subset": "spread", **spec["drake"]}
     if drake.get("subset") not in DRAKE_SUBSETS or set(drake) - {"subset"}:
         raise UserError(f"grid [drake]: subset must be one of {', '.join(DRAKE_SUBSETS)}")
-    axes = {name: _axis(name, v) for name, v in spec["grid"].items()}
-    grid = {"axes": axes, "params": dict(spec["params"]), "drake": drake["subset"]}
+    axes = {name: tuple(_axis(name, v)) for name, v in spec["grid"].items()}
+    grid = Grid(axes, dict(spec["params"]), drake["subset"])
     n = count(grid)
     if n["mujoco"] + n["drake"] > MAX_POINTS:
         raise UserError(f"grid: {_size(grid)}; at most {MAX_POINTS:,} points: use fewer axis values or split the map")
@@ -142,7 +132,7 @@ def load_grid(file: Path | None) -> dict:
     return grid
 
 
-def _check_names(spec: dict) -> None:
+def _check_names(spec: dict[str, dict]) -> None:
     fields = set(Params().to_dict())
     for name in list(spec["grid"]) + list(spec["params"]):
         if name == "radius" and name in spec["params"]:
@@ -151,7 +141,7 @@ def _check_names(spec: dict) -> None:
             raise UserError(f"grid: unknown parameter {name!r}; known: radius and {', '.join(sorted(fields))}")
 
 
-def _read_spec(file: Path) -> dict:
+def _read_spec(file: Path) -> dict[str, dict]:
     """A grid file's three tables (grid, params, drake), each checked to be a table."""
     try:
         loaded = tomllib.loads(Path(file).read_text())
@@ -172,12 +162,12 @@ def _read_spec(file: Path) -> dict:
     return {"grid": loaded["grid"], "params": loaded.get("params", {}), "drake": loaded.get("drake", {})}
 
 
-def _subset_values(grid: dict, name: str, radius: float) -> list:
+def _subset_values(grid: Grid, name: str, radius: float) -> list[float]:
     """The values of a subset axis `name` that the Drake subset takes at `radius` (repeats kept, as
     the grid's nodes repeat them)."""
-    values = grid["axes"][name]
-    radii = grid["axes"]["radius"]
-    if grid["drake"] == "corners":
+    values = grid.axes[name]
+    radii = grid.axes["radius"]
+    if grid.drake == "corners":
         chosen = {min(values), max(values)} if radius == 1.0 else set()
     elif radius == 1.0:  # spread: every other value, the last one included
         chosen = set(values[::2]) | {values[-1]}
@@ -186,22 +176,22 @@ def _subset_values(grid: dict, name: str, radius: float) -> list:
     return [v for v in values if v in chosen]
 
 
-def count(grid: dict) -> dict[str, int]:
+def count(grid: Grid) -> dict[str, int]:
     """The number of points per engine, from the axes' lengths (the grid is never expanded)."""
-    axes = grid["axes"]
+    axes = grid.axes
     nodes = math.prod(len(v) for v in axes.values())
     corner_axes = _corner_axes(grid)
     others = math.prod(len(v) for n, v in axes.items() if n not in corner_axes and n != "radius")
-    if grid["drake"] in ("all", "none"):
-        drake = nodes if grid["drake"] == "all" else 0
+    if grid.drake in ("all", "none"):
+        drake = nodes if grid.drake == "all" else 0
     else:
         drake = sum(math.prod(len(_subset_values(grid, n, R)) for n in corner_axes) for R in axes["radius"]) * others
-    variants = variant_points(grid)
-    return {"mujoco": nodes + sum(pt["engine"].startswith("mujoco") for pt in variants),
-            "drake": drake + sum(pt["engine"].startswith("drake") for pt in variants)}
+    extra = variant_points(grid)
+    return {"mujoco": nodes + sum(pt.engine.startswith("mujoco") for pt in extra),
+            "drake": drake + sum(pt.engine.startswith("drake") for pt in extra)}
 
 
-def _size(grid: dict, jobs: int | None = None) -> str:
+def _size(grid: Grid, jobs: int | None = None) -> str:
     """The point count and the time it would take, at the measured per-point costs."""
     n = count(grid)
     lo, hi = (sum(n[e] * POINT_COST_S[e][i] for e in n) for i in (0, 1))
@@ -222,7 +212,7 @@ def _hours(seconds: float) -> str:
     return f"{seconds / 3600:.1f} h" if seconds < 36000 else f"{seconds / 3600:,.0f} h"
 
 
-def size_note(grid: dict, jobs: int | None = None) -> str | None:
+def size_note(grid: Grid, jobs: int | None = None) -> str | None:
     """A warning for a grid of more than `WARN_POINTS` points (None below)."""
     n = count(grid)
     if n["mujoco"] + n["drake"] <= WARN_POINTS:
@@ -230,41 +220,47 @@ def size_note(grid: dict, jobs: int | None = None) -> str | None:
     return f"the map's grid has {_size(grid, jobs)}"
 
 
-def _nodes(grid: dict) -> Iterator[dict]:
+def _nodes(grid: Grid) -> Iterator[Node]:
     """Every grid node ({axis: value}), one at a time."""
-    names = list(grid["axes"])
-    for values in itertools.product(*(grid["axes"][n] for n in names)):
+    names = list(grid.axes)
+    for values in itertools.product(*(grid.axes[n] for n in names)):
         yield dict(zip(names, values, strict=True))
 
 
-def _params(grid: dict, node: dict) -> dict:
+def _params(grid: Grid, node: Node) -> dict[str, float]:
     """A node's parameters: h, a and f (`FIGURE_PARAMS`), the fixed ones, then the node's axes."""
     paper = Params()
-    return {**{k: getattr(paper, k) for k in FIGURE_PARAMS}, **grid["params"],
+    return {**{k: getattr(paper, k) for k in FIGURE_PARAMS}, **grid.params,
             **{k: v for k, v in node.items() if k != "radius"}}
 
 
-def _corner_axes(grid: dict) -> list[str]:
-    return [n for n in grid["axes"] if n != "radius"][:2]  # the Drake subset's axes
+def _point(grid: Grid, node: Node, engine: str, variant: variants.Variant | None = None) -> RampPoint:
+    """The map's ramp point of `node` in `engine` (or of a resolution `variant`)."""
+    shown = _params(grid, node)
+    return RampPoint("map", Params().replace(**shown), node["radius"], variant.engine if variant else engine,
+                     variant.rate_factor if variant else 1.0, variant.label if variant else None, tuple(shown))
 
 
-def points(grid: dict) -> list[dict]:
+def _corner_axes(grid: Grid) -> list[str]:
+    return [n for n in grid.axes if n != "radius"][:2]  # the Drake subset's axes
+
+
+def points(grid: Grid) -> list[RampPoint]:
     """One ramp point per grid node and engine: MuJoCo everywhere, Drake on the grid's subset; then
     the resolution variants on `resolution_nodes` (each with its ``variant`` label)."""
     out = []
     corner_axes = _corner_axes(grid)
     for node in _nodes(grid):
-        base = {"kind": "ramp", "family": "map", "params": _params(grid, node), "radius": node["radius"]}
-        out.append({**base, "engine": "mujoco"})
+        out.append(_point(grid, node, "mujoco"))
         if _in_drake_subset(grid, node, corner_axes):
-            out.append({**base, "engine": "drake"})
+            out.append(_point(grid, node, "drake"))
     return out + variant_points(grid)
 
 
-def resolution_nodes(grid: dict) -> list[dict]:
+def resolution_nodes(grid: Grid) -> list[dict[str, float]]:
     """The nodes the resolution variants run on: at the middle turn radius, the first two axes at
     their ends (four corners, or fewer for shorter axes), every other axis at its middle value."""
-    axes = grid["axes"]
+    axes = grid.axes
     radii = sorted(set(axes["radius"]))
     corner_axes = _corner_axes(grid)
     node = {n: v[len(v) // 2] for n, v in axes.items()} | {"radius": 1.0 if 1.0 in radii else radii[len(radii) // 2]}
@@ -275,62 +271,20 @@ def resolution_nodes(grid: dict) -> list[dict]:
     return out
 
 
-def variant_points(grid: dict) -> list[dict]:
-    """The resolution variants' points (`MAP_VARIANTS`), Drake's on the DRAKE_VARIANT_NODES nodes."""
+def variant_points(grid: Grid) -> list[RampPoint]:
+    """The resolution variants' points (`compare.variants`), Drake's on the DRAKE_VARIANT_NODES nodes."""
     out = []
     nodes = resolution_nodes(grid)
     drake_nodes = {i % len(nodes) for i in DRAKE_VARIANT_NODES}
     for i, node in enumerate(nodes):
-        base = {"kind": "ramp", "family": "map", "params": _params(grid, node), "radius": node["radius"]}
-        for label, (engine, rate, measures) in MAP_VARIANTS.items():
-            if measures == "drake" and (grid["drake"] == "none" or i not in drake_nodes):
+        for v in variants.VARIANTS:
+            if v.reference == "drake" and (grid.drake == "none" or i not in drake_nodes):
                 continue
-            out.append({**base, "engine": engine, "variant": label, **({"rate_factor": rate} if rate != 1.0 else {})})
+            out.append(_point(grid, node, v.engine, v))
     return out
 
 
-def _in_drake_subset(grid: dict, node: dict, corner_axes: list[str]) -> bool:
-    if grid["drake"] in ("all", "none"):
-        return grid["drake"] == "all"
+def _in_drake_subset(grid: Grid, node: Node, corner_axes: list[str]) -> bool:
+    if grid.drake in ("all", "none"):
+        return grid.drake == "all"
     return all(node[n] in _subset_values(grid, n, node["radius"]) for n in corner_axes)
-
-
-def point_key(point: dict, version: str) -> str:
-    """The store key of a point: its full parameter set, radius, engine, settings and code version."""
-    settings = runners.ENGINE_SETTINGS.get(point["engine"])
-    what = {"params": Params().replace(**point["params"]).to_dict(), "radius": point["radius"],
-            "engine": point["engine"], "engine_settings": settings.to_dict() if settings else "default",
-            "onset_settings": ONSETS.to_dict(), "code": version}
-    if point.get("rate_factor", 1.0) != 1.0:
-        what["rate_factor"] = point["rate_factor"]
-    return hashlib.sha256(json.dumps(json_ready(what), sort_keys=True).encode()).hexdigest()[:20]
-
-
-class Store:
-    """The finished points of a map folder (``DIR/points/<key>.json``). The folder is made with
-    the first finished point: a map that never ran a point (a scheduler that does not answer, a
-    Ctrl-C) leaves none behind."""
-
-    def __init__(self, out_dir: Path):
-        self.dir = Path(out_dir) / "points"
-        for stale in self.dir.glob(".*.tmp"):  # a write cut off by a kill: never a finished point
-            stale.unlink(missing_ok=True)
-
-    def done(self) -> dict[str, dict]:
-        out = {}
-        for f in self.dir.glob("*.json"):
-            try:
-                out[f.stem] = json.loads(f.read_text())
-            except (OSError, ValueError):  # unreadable: rerun it
-                f.unlink(missing_ok=True)
-        return out
-
-    def put(self, key: str, record: dict) -> None:
-        self.dir.mkdir(parents=True, exist_ok=True)
-        tmp = self.dir / f".{key}.{os.getpid()}.tmp"
-        try:
-            tmp.write_text(json.dumps(json_ready(record), allow_nan=False))
-            os.replace(tmp, self.dir / f"{key}.json")
-        except BaseException:  # a full disk, a kill: no half-written point stays
-            tmp.unlink(missing_ok=True)
-            raise

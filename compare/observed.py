@@ -2,7 +2,7 @@
 
 The engine's run carries the shared onset events (`robot.onsets`: the sliding onset from forces,
 the slip-detected diagnostic, saturation, lift-off, each with structured ``data``). `observe`
-turns them into one engine entry of a ``boundaries`` row (docs/schema.md):
+turns them into an `Observation` (part of one engine entry of a ``boundaries`` row, docs/schema.md):
 
 * the **sliding onset** (primary, `robot.onsets.capacity_onsets`): when (t and V |Omega|), its
   ``criterion`` (``axle_capacity``: both wheels on their friction circles; ``traction``: one wheel's
@@ -29,11 +29,15 @@ every table, series and recording stops there.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+import pandas as pd
 
 from compare import resolution
 from robot import onsets
-from robot.events import first_event
+from robot.events import Event, first_event
+from robot.records import Record
 from robot.results import RunResult
 
 # s: how much of a ramp is kept after its sliding onset, and the window in which a second sliding
@@ -68,8 +72,8 @@ def _radius(res: RunResult, t: float) -> float:
 ONSET_EVENTS = ("sliding_onset", "slip_detected", "slip_end", "saturation", "liftoff", "touchdown", "turn_lost")
 
 
-def onset_rows(res: RunResult, t_end: float | None = None) -> list[dict]:
-    """The run's onset events up to `t_end`, one flat row each (the ``onsets`` table): t_s, event,
+def onset_table(res: RunResult, t_end: float | None = None) -> pd.DataFrame:
+    """The run's onset events up to `t_end`, one row each (the ``onsets`` table): t_s, event,
     wheel, kind, criterion, VOmega_m_s2, radius_m and the event's other structured fields."""
     out = []
     for e in res.events:
@@ -79,10 +83,10 @@ def onset_rows(res: RunResult, t_end: float | None = None) -> list[dict]:
             continue
         out.append({"t_s": e.t_s, "event": e.kind, "VOmega_m_s2": _VOmega(res, e.t_s),
                     "radius_m": _radius(res, e.t_s), **{k: v for k, v in e.data.items() if k != "solver_dependent"}})
-    return out
+    return pd.DataFrame(out)
 
 
-def _first(res: RunResult, kind: str, wheel: int | None = None, after: float = -np.inf):
+def _first(res: RunResult, kind: str, wheel: int | None = None, after: float = -np.inf) -> Event | None:
     return first_event(res.events, kind, wheel, after)
 
 
@@ -113,24 +117,62 @@ def setting_spread(res: RunResult, kind: str, t0: float, setting: str,
     return max(moves)
 
 
-def observe(res: RunResult, radius: float) -> dict:
-    """One engine's entry of a ramp's ``boundaries`` row (see the module docstring); also the
-    time `series_end_s` at which the ramp's tables and recordings end."""
+@dataclass(frozen=True)
+class Observation(Record):
+    """What one engine's ramp shows (the module docstring): V |Omega| in m/s^2 (``_VOmega``), times
+    in s, wheels 1 (right, outer in a left turn) and 2; None where the event did not happen."""
+
+    sliding_onset_VOmega: float | None = None
+    sliding_onset_t_s: float | None = None
+    sliding_onset_kind: str = "none"
+    sliding_onset_wheel: int | None = None
+    sliding_onset_criterion: str | None = None
+    sliding_onset_confirmed: bool | None = None
+    sliding_onset_radius_m: float | None = None
+    sliding_mode: str | None = None
+    second_wheel_sliding_VOmega: float | None = None
+    sliding_onset_margin_spread: float | None = None
+    sliding_onset_sustain_spread: float | None = None
+    sliding_onset_log_rate_move: float | None = None
+    slip_detected_VOmega: float | None = None
+    slip_detected_wheel: int | None = None
+    turn_lost_VOmega: float | None = None
+    turn_lost_criterion: str | None = None
+    first_saturation_VOmega: float | None = None
+    first_saturation_wheel: int | None = None
+    first_saturation_lateral_share: float | None = None
+    liftoff_VOmega: float | None = None
+    liftoff_wheel: int | None = None
+    liftoff_detected_VOmega: float | None = None
+    liftoff_detected_wheel: int | None = None
+    liftoff_after_sliding: bool | None = None
+    liftoff_detected_sustain_spread: float | None = None
+    series_end_s: float = 0.0
+    observed_until_VOmega: float = 0.0
+    creep_compliance: float | None = None
+
+    @property
+    def slid_first(self) -> bool:
+        """A wheel slid before any lost its contact."""
+        return self.sliding_onset_VOmega is not None and self.sliding_onset_kind != "liftoff"
+
+    @property
+    def lifted_first(self) -> bool:
+        """A wheel really lost its contact before any slid."""
+        return self.sliding_onset_kind == "liftoff"
+
+
+def observe(res: RunResult, radius: float) -> Observation:
+    """What the engine's ramp `res` on `radius` shows (see the module docstring), with the time
+    `series_end_s` at which the ramp's tables and recordings end."""
     slide, lift = _first(res, "sliding_onset"), _first(res, "liftoff")
     sat, slip = _first(res, "saturation"), _first(res, "slip_detected")
-    out = {"sliding_onset_VOmega": None, "sliding_onset_t_s": None, "sliding_onset_kind": "none",
-           "sliding_onset_wheel": None, "sliding_onset_criterion": None, "sliding_onset_confirmed": None,
-           "sliding_onset_radius_m": None, "sliding_mode": None, "second_wheel_sliding_VOmega": None,
-           "sliding_onset_margin_spread": None, "sliding_onset_sustain_spread": None,
-           "sliding_onset_log_rate_move": None,
-           "slip_detected_VOmega": _VOmega(res, slip.t_s) if slip else None,
+    out = {"slip_detected_VOmega": _VOmega(res, slip.t_s) if slip else None,
            "slip_detected_wheel": slip.data["wheel"] if slip else None,
-           "turn_lost_VOmega": None, "turn_lost_criterion": None,
            "first_saturation_VOmega": _VOmega(res, sat.t_s) if sat else None,
            "first_saturation_wheel": sat.data["wheel"] if sat else None,
            "first_saturation_lateral_share": sat.data["lateral_share"] if sat else None,
-           "liftoff_VOmega": None, "liftoff_wheel": None, "liftoff_detected_VOmega": None,
-           "liftoff_detected_wheel": None, "liftoff_after_sliding": None}
+           "sliding_onset_kind": "none"}
     first_t = min([e.t_s for e in (slide, lift) if e is not None], default=None)
     if lift is not None and lift.t_s == first_t:  # a wheel really left the floor before any slid
         out.update(sliding_onset_kind="liftoff", liftoff_VOmega=_VOmega(res, lift.t_s),
@@ -161,4 +203,4 @@ def observe(res: RunResult, radius: float) -> dict:
     if t_lost is not None and t_lost <= out["series_end_s"]:
         out.update(turn_lost_VOmega=_VOmega(res, t_lost), turn_lost_criterion=why)
     out["creep_compliance"] = res.extra.get("creep_compliance")
-    return out
+    return Observation(**out)

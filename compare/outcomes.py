@@ -19,6 +19,7 @@ summary.json ``questions`` holds `Question.to_dict()` of every question (docs/sc
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import pandas as pd
@@ -84,7 +85,11 @@ def shown(value: float, unit: str) -> str:
     return f"{100 * value:.3g} % of Ns" if unit == "1 (of Ns)" else f"{value:.4g}"
 
 
-def outcome_of(answers: dict[str, EngineAnswer], agree, unit: str = "") -> tuple[str, str]:
+Agree = Callable[[EngineAnswer, EngineAnswer], bool]  # do two judged answers agree
+AgreeIn = Callable[[EngineAnswer, EngineAnswer, str], bool]  # ... in a verdict's unit
+
+
+def outcome_of(answers: dict[str, EngineAnswer], agree: Agree, unit: str = "") -> tuple[str, str]:
     """(outcome, detail) of one question from its engines' answers; `agree(a, b)`: do two judged
     answers agree within the engines' measured disagreement; `unit`: the values' (for the detail)."""
     statuses = {a.status for a in answers.values()}
@@ -104,7 +109,7 @@ def outcome_of(answers: dict[str, EngineAnswer], agree, unit: str = "") -> tuple
     return status, first.detail if len(answers) == 1 or status in ("preempted", "censored") else ""
 
 
-def questions(answers: dict[tuple[str, str, str, str], dict[str, EngineAnswer]], agree) -> list[Question]:
+def questions(answers: dict[tuple[str, str, str, str], dict[str, EngineAnswer]], agree: AgreeIn) -> list[Question]:
     """Every question from `answers` {(criterion, metric, case, unit): {engine: answer}}."""
     out = []
     for (criterion, metric, case, unit), by_engine in answers.items():
@@ -126,7 +131,3 @@ def counts(qs: list[Question]) -> dict[str, int]:
     """How many questions have each outcome (every outcome listed, zeros included)."""
     return {o: sum(q.outcome == o for q in qs) for o in OUTCOMES}
 
-
-def counts_of(rows: list[dict]) -> dict[str, int]:
-    """`counts` of questions read back from summary.json (``questions``)."""
-    return {o: sum(q["outcome"] == o for q in rows) for o in OUTCOMES}

@@ -51,13 +51,14 @@ class Ramp:
     def duration_s(self) -> float:
         return (math.sqrt(self.q_end * self.radius) - self.V0) / self.alpha
 
-    def motion(self, t):
+    def motion(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
         """V, Omega, Vdot, Omegadot of the prescribed motion at time t."""
         V = self.V0 + self.alpha * np.asarray(t, float)
         return V, V / self.radius, self.alpha, self.alpha / self.radius
 
 
-def required_currents(q: Params, V, Omega, Vdot, Omegadot):
+def required_currents(q: Params, V: np.ndarray, Omega: np.ndarray, Vdot: float | np.ndarray,
+                      Omegadot: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """i1, i2 (A) that make the reduced model with parameters `q` perform the motion, both wheels
     rolling forward (the ramps pass the consistent reading of eq. 3): eq. (3)'s mechanical rows
     (`analytic.equations.drive_terms`, affine in the currents) solved for i1 + i2 and i1 - i2."""

@@ -2,8 +2,8 @@
 when they should not matter. Every tolerance of a verdict is built here, from these components,
 by one rule (`combine`); none is computed from the residual of the criterion it judges.
 
-Components (each a dict ``{name, value, unit, source, measured}``; summary.json ``tolerances``),
-every one measured, in the unit of the verdict it enters (`combine` refuses any other):
+Components (`Component`; a tolerance is a `Tolerance`; summary.json ``tolerances``), every one
+measured, in the unit of the verdict it enters (`combine` refuses any other):
 
 * contact model, per engine: MuJoCo's timestep halved and its contact time constant doubled
   ("mujoco-halfdt", "mujoco-soft"), Drake's time step halved and its contact stiffness doubled
@@ -20,16 +20,22 @@ every one measured, in the unit of the verdict it enters (`combine` refuses any 
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from compare import metrics
+from compare import metrics, variants
 from robot import onsets
 from robot.params import Params
+from robot.records import Record
 from robot.results import RunResult
 
+if TYPE_CHECKING:  # the ramps' records use this module's Tolerance
+    from compare.rows import EngineEntry, RampEvaluation, RampRow
+
 RULE = "sum"  # components add: each is a worst-case move of the compared quantity
-CONTACT_VARIANTS = {"mujoco-halfdt": "engine timestep halved", "mujoco-soft": "contact time constant doubled",
-                    "drake-halfdt": "engine time step halved", "drake-stiff": "contact stiffness doubled"}
 ONSET_UNIT = "1 (relative V|Omega|)"  # an onset ratio's tolerance: a relative move of V |Omega|
 LOAD_UNIT = "1 (of Ns)"  # eq. (5)'s tolerances: a normal force as a fraction of Ns
 WINDOW_FACTORS = (0.5, 2.0)  # the derivative window is halved and doubled
@@ -37,20 +43,42 @@ LOG_DECIMATION = 2  # the log rate is halved: every second row
 SETTLE_S = 0.1  # s: the start transient left out, as in the eq. (5) metrics
 
 
-def combine(components: list[dict], unit: str = ONSET_UNIT) -> dict:
-    """A tolerance from its components, by RULE: ``{value, unit, rule, components}``. Every
-    component must be measured and in `unit` (a component in another unit is converted before, or
-    left out: never added)."""
-    wrong = [c["name"] for c in components if c["unit"] != unit or not c.get("measured")]
+@dataclass(frozen=True)
+class Component(Record):
+    """One measured tolerance component: how far the compared quantity moved (``value``, in
+    ``unit``) when something that should not matter changed (``name``), measured on ``source``."""
+
+    name: str
+    value: float
+    unit: str
+    source: str
+    measured: bool = True
+
+
+@dataclass(frozen=True)
+class Tolerance(Record):
+    """A verdict's tolerance: its ``value`` in ``unit`` from its ``components`` by ``rule``; the
+    verdict ``engine`` it belongs to (None: common to the engines)."""
+
+    value: float
+    unit: str
+    rule: str
+    components: tuple[Component, ...]
+    engine: str | None = None
+
+
+def combine(components: Sequence[Component], unit: str = ONSET_UNIT, engine: str | None = None) -> Tolerance:
+    """A tolerance from its components, by RULE. Every component must be measured and in `unit` (a
+    component in another unit is converted before, or left out: never added)."""
+    wrong = [c.name for c in components if c.unit != unit or not c.measured]
     if wrong:
         raise ValueError(f"tolerance components not measured in {unit}: {', '.join(wrong)}")
-    return {"value": float(sum(c["value"] for c in components)), "unit": unit, "rule": RULE,
-            "components": components}
+    return Tolerance(float(sum(c.value for c in components)), unit, RULE, tuple(components), engine)
 
 
-def component(name: str, value: float, source: str, unit: str = ONSET_UNIT) -> dict:
+def component(name: str, value: float, source: str, unit: str = ONSET_UNIT) -> Component:
     """One measured tolerance component."""
-    return {"name": name, "value": float(value), "unit": unit, "source": source, "measured": True}
+    return Component(name, float(value), unit, source)
 
 
 def _errors(a: np.ndarray, b: np.ndarray, scale: float) -> tuple[float, float]:
@@ -63,7 +91,8 @@ def _subsampled(res: RunResult, every: int) -> RunResult:
                      res.events, res.extra)
 
 
-def eq5_components(p: Params, base: RunResult, variants: dict[str, RunResult]) -> tuple[list, list]:
+def eq5_components(p: Params, base: RunResult,
+                   contact: dict[str, RunResult]) -> tuple[list[Component], list[Component]]:
     """The eq. (5) tolerances' components (fractions of Ns), rms and max: how much the engine's normal
     forces move under the contact variants, and how much the prediction on its state (eq. 5 and
     5-ext, the larger) moves under the pipeline variants."""
@@ -71,11 +100,11 @@ def eq5_components(p: Params, base: RunResult, variants: dict[str, RunResult]) -
     sel = t > SETTLE_S
     rms, mx = [], []
     source = f"{base.scenario} run of {base.model}"
-    for label, run in variants.items():
+    for label, run in contact.items():
         errs = [_errors(np.interp(t[sel], run["t_s"], run[k]), base[k][sel], p.Ns) for k in ("N1_N", "N2_N")]
-        what = CONTACT_VARIANTS.get(label, label)
-        rms.append(component(f"contact: {what}", max(e[0] for e in errs), f"{source} vs {label}", LOAD_UNIT))
-        mx.append(component(f"contact: {what}", max(e[1] for e in errs), f"{source} vs {label}", LOAD_UNIT))
+        name = variants.BY_LABEL[label].component_name
+        rms.append(component(name, max(e[0] for e in errs), f"{source} vs {label}", LOAD_UNIT))
+        mx.append(component(name, max(e[1] for e in errs), f"{source} vs {label}", LOAD_UNIT))
     for name, moved in (("pipeline: derivative window halved or doubled", _window_moves(p, base, sel)),
                         ("pipeline: log rate halved", _log_rate_moves(p, base))):
         rms.append(component(name, moved[0], source, LOAD_UNIT))
@@ -115,37 +144,33 @@ def onset_log_rate_move(res: RunResult, q_onset: float) -> float | None:
     return abs(abs(res["V_m_s"][i] * res["Omega_rad_s"][i]) / q_onset - 1.0)
 
 
-def _base_entry(rows: list[dict], row: dict, engine: str) -> dict | None:
-    base = next((r for r in rows if r["family"] == row["family"] and r["h_m"] == row["h_m"] and r["f"] == row["f"]
-                 and r["a_m"] == row["a_m"] and r["radius_m"] == row["radius_m"]), None)
-    return None if base is None else base["engines"].get(engine)
+# the onset each variant moves, by the verdict tolerance it enters
+VARIANT_ONSETS: tuple[tuple[str, Callable[[EngineEntry], float | None]], ...] = (
+    ("onset", lambda e: e.obs.sliding_onset_VOmega),
+    ("liftoff_detected", lambda e: e.obs.liftoff_detected_VOmega),
+    ("liftoff_extrapolation", lambda e: e.inner.liftoff_extrapolated_VOmega))
 
 
-# what each variant moves, by the onset it measures: (entry key, the verdict tolerance it enters)
-VARIANT_ONSETS = (("sliding_onset_VOmega", "onset"), ("liftoff_detected_VOmega", "liftoff_detected"),
-                  ("liftoff_extrapolated_VOmega", "liftoff_extrapolation"))
-
-
-def variant_components(rows: list[dict], variants: dict[str, list[tuple[dict, dict]]],
-                       engine: str, own: tuple[str, ...]) -> dict[str, list[dict]]:
+def variant_components(rows: Sequence[RampRow], runs: Sequence[RampEvaluation],
+                       engine: str) -> dict[str, list[Component]]:
     """The common components of `engine`'s onset tolerances, by tolerance (``onset``,
-    ``liftoff_detected``, ``liftoff_extrapolation``): for each variant of `own` (its contact
-    variants and the rate variants) the largest relative move of that onset between the engine's
-    own run (the rate variants: MuJoCo's) and the variant, over the ramps the variant ran."""
-    out: dict[str, list[dict]] = {name: [] for _, name in VARIANT_ONSETS}
-    for label in own:
-        reference = "mujoco" if label.startswith("rate") else engine
-        what = CONTACT_VARIANTS.get(label, f"ramp {label.replace('rate x', 'rate times ')}")
-        for key, name in VARIANT_ONSETS:
+    ``liftoff_detected``, ``liftoff_extrapolation``): for each variant that enters them
+    (`compare.variants.entering`: its contact variants and the rate variants) the largest
+    relative move of that onset between the variant's reference engine's own ramp and the
+    variant's, over the ramps the variant ran (`runs`: the variants' evaluations)."""
+    by_key = {r.key: r for r in rows}
+    out: dict[str, list[Component]] = {name: [] for name, _ in VARIANT_ONSETS}
+    for v in variants.entering(engine):
+        for name, onset in VARIANT_ONSETS:
             moves, where = [], []
-            for row, entry in variants.get(label, []):
-                base = _base_entry(rows, row, reference)
-                q0, q1 = (base or {}).get(key), entry.get(key)
+            for run in runs:
+                row = by_key.get(run.point.key)
+                base = row.engines.get(v.reference) if row is not None and run.point.variant == v.label else None
+                q0, q1 = (onset(base), onset(run.entry)) if base is not None else (None, None)
                 if q0 and q1:
                     moves.append(abs(q1 / q0 - 1.0))
-                    where.append(f"{row['family']} h={row['h_m']:g} f={row['f']:g} a={row['a_m']:g}")
+                    where.append(row.label)
             if moves:
-                kind = "contact" if label in CONTACT_VARIANTS else "ramp"
-                out[name].append(component(f"{kind}: {what}", max(moves),
-                                           f"{reference} vs {label} ramps at R = 1 m ({', '.join(where)})"))
+                out[name].append(component(v.component_name, max(moves),
+                                           f"{v.reference} vs {v.label} ramps ({', '.join(where)})"))
     return out

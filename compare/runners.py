@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
-from analytic.extended import steady_onsets
+from analytic.extended import SteadyOnsets, steady_onsets
 from analytic.reference import simulate
-from analytic.turn_limit import Q_MAX, turn_limit
+from analytic.turn_limit import Q_MAX, TurnLimit, turn_limit
+from compare.points import RampPoint, RunPoint
 from compare.ramp import Ramp, ramp_rate, ramp_scenario
 from drake_model.run import run as run_drake
 from drake_model.settings import DEFAULT as DRAKE_DEFAULT
@@ -15,6 +17,7 @@ from mujoco_model.settings import DEFAULT as MUJOCO_DEFAULT
 from mujoco_model.stepper import warm as warm_mujoco  # noqa: F401  (before a pool: workers inherit the tick)
 from robot.errors import UserError
 from robot.params import Params
+from robot.records import Record
 from robot.results import RunResult
 from robot.scenarios import Scenario, get
 
@@ -55,16 +58,9 @@ def run(model: str, p: Params, scenario: Scenario, duration_s: float | None = No
     return res
 
 
-def params_of(point: dict) -> Params:
-    """The robot of a work point: the paper's Params with the point's ``params`` overrides (the one
-    path by which parameters reach every model: `Params.overrides` writes them)."""
-    return Params().replace(**point.get("params", {}))
-
-
-def named(point: dict) -> RunResult:
-    """point: {scenario, model, params (overrides of the paper's)}: the scenario for that robot."""
-    p = params_of(point)
-    return run(point["model"], p, get(point["scenario"], p))
+def named(point: RunPoint) -> RunResult:
+    """The point's model on the point's scenario, for the point's robot."""
+    return run(point.model, point.p, get(point.scenario, point.p))
 
 
 # a ramp starts at this fraction of its first predicted onset (every wheel rolls well inside its
@@ -79,26 +75,42 @@ RAMP_START_FRACTION = 0.6
 RAMP_END_FACTOR = 1.1
 
 
-def ramp_for(p: Params, radius: float, rate_factor: float = 1.0, liftoff: bool = False) -> tuple[Ramp, dict]:
+@dataclass(frozen=True)
+class RampPlan(Record):
+    """A ramp and what it is judged against: the steady turn's onsets (`steady_onsets`) and the
+    determinate limit at the ramp's own dV/dt (`limit`)."""
+
+    ramp: Ramp
+    steady: SteadyOnsets
+    limit: TurnLimit
+
+
+def ramp_for(p: Params, radius: float, rate_factor: float = 1.0, liftoff: bool = False) -> RampPlan:
     """The ramp that brackets every onset an engine can show at `radius`, and the predictions:
-    `analytic.extended.steady_onsets` plus ``limit`` (`analytic.turn_limit.turn_limit` with the
+    `analytic.extended.steady_onsets` and the limit (`analytic.turn_limit.turn_limit` with the
     ramp's own dV/dt: `compare.ramp.ramp_rate` times `rate_factor`, which the study varies to
     measure how far the onsets move with the rate). `liftoff`: the ramp also tests eq. (13)."""
-    pred = steady_onsets(p, radius)
+    steady = steady_onsets(p, radius)
     alpha = ramp_rate(p, radius) * rate_factor
-    pred["limit"] = turn_limit(p, radius, alpha)
-    tested = [pred["limit"]["VOmega"], *([pred["ext_liftoff"], pred["eq13_liftoff"]] if liftoff else [])]
+    limit = turn_limit(p, radius, alpha)
+    tested = [limit.VOmega, *([steady.ext_liftoff, steady.eq13_liftoff] if liftoff else [])]
     ends = [v for v in tested if math.isfinite(v)]
     if not ends:
         raise UserError(f"no onset below {Q_MAX:g} m/s^2 on R = {radius} m for these parameters: nothing to ramp to")
-    starts = [v for v in (pred["ext_slip"], pred["ext_liftoff"], pred["limit"]["VOmega"]) if math.isfinite(v)]
-    return Ramp(radius, RAMP_START_FRACTION * min(starts), RAMP_END_FACTOR * max(ends), alpha), pred
+    starts = [v for v in (steady.ext_slip, steady.ext_liftoff, limit.VOmega) if math.isfinite(v)]
+    return RampPlan(Ramp(radius, RAMP_START_FRACTION * min(starts), RAMP_END_FACTOR * max(ends), alpha), steady, limit)
 
 
-def ramp(point: dict) -> dict:
-    """point: {params, radius, engine (default "mujoco"), rate_factor (default 1), family}: the
-    engine's ramp run and the predictions it is judged against."""
-    p = params_of(point)
-    rp, pred = ramp_for(p, point["radius"], point.get("rate_factor", 1.0), point.get("family") == "liftoff")
-    res = run(point.get("engine", "mujoco"), p, ramp_scenario(p, rp, name="ramp"))
-    return {"result": res, "ramp": rp, "predictions": pred}
+@dataclass(frozen=True)
+class RampRun(Record):
+    """An engine's run of a planned ramp."""
+
+    result: RunResult
+    plan: RampPlan
+
+
+def ramp(point: RampPoint) -> RampRun:
+    """The point's engine on the point's ramp (at its rate factor; the lift-off family's ramp also
+    runs past eq. 13's lift-off)."""
+    plan = ramp_for(point.p, point.radius_m, point.rate_factor, point.family == "liftoff")
+    return RampRun(run(point.engine, point.p, ramp_scenario(point.p, plan.ramp, name="ramp")), plan)

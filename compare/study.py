@@ -15,19 +15,35 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
-from compare import assumptions, boundaries, delta_sweep, metrics, outcomes, resolution, robot_study, runners, verdicts
+from compare import (
+    assumptions,
+    boundaries,
+    delta_sweep,
+    metrics,
+    outcomes,
+    resolution,
+    robot_study,
+    runners,
+    variants,
+    verdicts,
+)
 from compare.costs import point_cost
 from compare.curves import extended_curves
+from compare.delta_sweep import DeltaRow
 from compare.errata import errata
-from compare.executor import run_points
-from compare.folder import ramp_rows, write_study
+from compare.executor import Outcome, run_points
+from compare.folder import write_study
+from compare.points import DeltaPoint, RampPoint, RunPoint
+from compare.resolution import Tolerance
+from compare.rows import RampEvaluation, RampRow
+from compare.summary import Failure, Runs, StudySummary
 from compare.tolerances import cross_engine
 from robot.errors import UserError
 from robot.params import Params
-from robot.results import provenance, versions
-from robot.scenarios import get
+from robot.results import RunResult
 
 # which models run which scenario: MuJoCo and the reduced model in both readings of eq. (3) the
 # paper's runs; Drake, the second engine, the runs the cross-engine tolerance (static, straight) and
@@ -35,120 +51,92 @@ from robot.scenarios import get
 SCENARIO_MODELS = {
     "static": ("mujoco", "drake", "analytic"),
     "straight": ("mujoco", "drake"),
-    "step-steer": ("mujoco", "drake", "analytic", "analytic-consistent", *resolution.CONTACT_VARIANTS),
+    "step-steer": ("mujoco", "drake", "analytic", "analytic-consistent", *variants.CONTACT),
     "s-curve": ("mujoco", "analytic", "analytic-consistent"),
 }
 MODELS = ("mujoco", "analytic", "analytic-consistent")  # the delta sweep's models
 ENGINES = verdicts.ENGINES
 
 
-def _work(point: dict):
-    kind = point["kind"]
-    if kind == "run":
+def work(point: RunPoint | DeltaPoint | RampPoint) -> RunResult | DeltaRow | RampEvaluation:
+    """One work point of the study (in a worker): a scenario run, a delta-sweep point or a ramp."""
+    if isinstance(point, RunPoint):
         return runners.named(point)
-    if kind == "delta":
+    if isinstance(point, DeltaPoint):
         return delta_sweep.point(point)
-    if kind == "ramp":
-        return boundaries.evaluate(point)
-    raise ValueError(kind)
+    return boundaries.evaluate(point)
 
 
-def _describe(pt: dict) -> str:
-    if pt["kind"] == "run":
-        return f"{pt['scenario']} / {pt['model']}"
-    if pt["kind"] == "delta":
-        return f"delta-sweep {pt['model']} delta = {pt['delta']:.5g} m"
-    return (f"{pt['family']} ramp ({pt.get('engine', 'mujoco')}) h = {pt['params'].get('h')} m, "
-            f"f = {pt['params'].get('f')}, a = {pt['params'].get('a', 0.15)} m, R = {pt['radius']} m")
+def _describe(point: RunPoint | DeltaPoint | RampPoint) -> str:
+    return point.describe()
 
 
 def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = "diffdrive study",
-              executor: str = "local", scheduler: str | None = None, p: Params | None = None) -> dict:
-    """Run the whole study on robot `p` (default: the paper's) into `out_dir`; returns summary.json's
-    content. Every sweep is the paper's, scaled to the robot (`compare.robot_study`); a closed loop
-    the robot cannot follow is refused before any run. (`diffdrive study` then renders the report
-    and the recordings from the folder: `reports`.)"""
+              executor: str = "local", scheduler: str | None = None, p: Params | None = None) -> StudySummary:
+    """Run the whole study on robot `p` (default: the paper's) into `out_dir`; returns what it found
+    (its `to_dict` is summary.json's content). Every sweep is the paper's, scaled to the robot
+    (`compare.robot_study`); a closed loop the robot cannot follow is refused before any run.
+    (`diffdrive study` then renders the report and the recordings from the folder: `reports`.)"""
     given = Params() if p is None else p
     p, robot = robot_study.prepare(given)  # a UserError before any run if eq. (9) cannot follow the line
-    own = p.overrides()
     t_start = time.perf_counter()
     mode = "quick" if quick else "full"
     print(f"diffdrive study ({mode}, {jobs} job(s)) -> {out_dir}", file=sys.stderr, flush=True)
-    for line in robot["notes"]:
+    for line in robot.notes:
         print(f"  {line}", file=sys.stderr, flush=True)
     pool = {"executor": executor, "scheduler": scheduler}
-    stage1 = [{"kind": "run", "scenario": s, "model": m, "params": own}
-              for s, models in SCENARIO_MODELS.items() for m in models]
+    stage1 = [RunPoint(s, m, p) for s, models in SCENARIO_MODELS.items() for m in models]
     runners.warm_mujoco()
-    runs = run_points(_work, stage1, jobs, "runs", _describe, cost=point_cost, **pool)
-    by = {(o.point["scenario"], o.point["model"]): o.value for o in runs if o.ok}
+    runs = run_points(work, stage1, jobs, "runs", _describe, cost=point_cost, **pool)
+    by = {(o.point.scenario, o.point.model): o.value for o in runs if o.ok}
     ref = by.get(("s-curve", "analytic"))
     if ref is None:
         raise UserError("the analytic s-curve run failed; nothing to calibrate the delta sweep against")
     T_target = metrics.traversal_time(ref, ref["x_m"][-1])
-    stage2 = [{"kind": "delta", "model": m, "delta": f * p.delta, "T_target": T_target, "params": own}
-              for f in delta_sweep.factors(quick) for m in MODELS]
-    stage2 += boundaries.points(quick, p)
-    sweeps = run_points(_work, stage2, jobs, "sweeps", _describe, cost=point_cost, **pool)
-    failures = [{"point": o.point, "error": o.error} for o in runs + sweeps if not o.ok]
-    every_ramp = [(o.point, o.value) for o in sweeps if o.ok and o.point["kind"] == "ramp"]
-    ramps = [(pt, v) for pt, v in every_ramp if v["variant"] is None]
-    variant_ramps = [(pt, v) for pt, v in every_ramp if v["variant"] is not None]
-    summary, checks = _summarise(p, mode, by, [o.value for o in sweeps if o.ok and o.point["kind"] == "delta"],
-                                 ramps, variant_ramps, failures, command)
-    summary = {"robot": robot, **summary}
-    written = {k: v for k, v in by.items() if k[1] not in resolution.CONTACT_VARIANTS}  # variants: measured only
-    write_study(out_dir, summary, written, checks, ramps, t_start)
-    told = ", ".join(f"{n} {o}" for o, n in outcomes.counts_of(summary["questions"]).items() if n)
-    print(f"study written to {out_dir}: {len(summary['questions'])} questions ({told}), {len(failures)} failed "
-          f"point(s), {summary['wall_s']:.0f} s", file=sys.stderr)
-    if failures:
-        raise UserError(f"{len(failures)} point(s) failed (recorded in {out_dir}/summary.json, key 'failures')")
+    sweeps = run_points(work, sweep_points(p, quick, T_target), jobs, "sweeps", _describe, cost=point_cost, **pool)
+    summary = _summarise(p, robot, mode, by, sweeps, tuple(Failure(o.point, o.error) for o in runs + sweeps
+                                                           if not o.ok), command)
+    written = {k: v for k, v in by.items() if k[1] not in variants.CONTACT}  # variants: measured only
+    wall_s = write_study(out_dir, summary, written, [o.value for o in sweeps if o.ok and isinstance(o.point, RampPoint)
+                                                     and o.point.variant is None], t_start)
+    told = ", ".join(f"{n} {o}" for o, n in outcomes.counts(summary.questions).items() if n)
+    print(f"study written to {out_dir}: {len(summary.questions)} questions ({told}), {len(summary.failures)} failed "
+          f"point(s), {wall_s:.0f} s", file=sys.stderr)
+    if summary.failures:
+        raise UserError(f"{len(summary.failures)} point(s) failed (recorded in {out_dir}/summary.json, key 'failures')")
     return summary
 
 
-def _summarise(p: Params, mode: str, by: dict, delta_rows: list, ramps: list, variant_ramps: list,
-               failures: list, command: str) -> tuple[dict, dict]:
-    """summary.json's content (docs/schema.md) from the stages' results, and the checks' extra
-    products that only go into tables (eq. 5 rows and series, Fig. 6's curves)."""
-    boundary_rows = ramp_rows(ramps)
-    tolerances = measured_tolerances(p, by, boundary_rows, variant_ramps)
+def sweep_points(p: Params, quick: bool, T_target: float) -> list[DeltaPoint | RampPoint]:
+    """The study's second stage: the delta sweep (`MODELS`, U0 recalibrated to `T_target`, s) and
+    the ramps (`compare.boundaries.points`)."""
+    deltas: list[DeltaPoint | RampPoint] = [DeltaPoint(m, f * p.delta, T_target, p)
+                                            for f in delta_sweep.factors(quick) for m in MODELS]
+    return deltas + boundaries.points(quick, p)
+
+
+def _summarise(p: Params, robot: robot_study.RobotEntry, mode: str, by: Runs, sweeps: Sequence[Outcome],
+               failures: tuple[Failure, ...], command: str) -> StudySummary:
+    """What the study found, from the stages' results (`StudySummary`)."""
+    done = [o.value for o in sweeps if o.ok]
+    evaluations = [v for v in done if isinstance(v, RampEvaluation)]
+    rows = boundaries.merge([v for v in evaluations if v.point.variant is None])
+    tolerances = measured_tolerances(p, by, rows, [v for v in evaluations if v.point.variant is not None])
+    rows = verdicts.with_tolerances(rows, tolerances)
     checks = verdicts.scenario_checks(p, by, tolerances)
-    answers = {**checks["answers"], **verdicts.ramp_answers(boundary_rows, tolerances)}
-    questions = verdicts.questions(answers, tolerances.get("cross_engine"))
-    checks["extended_curves"] = extended_curves(p, boundary_rows)
-    summary = {
-        "mode": mode,
-        "errata": errata(p, checks["gyroscopic"], boundary_rows),
-        "questions": [q.to_dict() for q in questions],
-        "verdicts": verdicts.verdict_rows(answers),
-        "boundaries": boundary_rows,
-        "gyroscopic": checks["gyroscopic"],
-        "trajectory": checks["trajectory"],
-        "delta_sweep": delta_rows,
-        "paths": {s: get(s, p).path.describe() for s in SCENARIO_MODELS},
-        "tolerances": tolerances,
-        "assumptions": assumptions.table(p, by.get(("step-steer", "mujoco")), next(
-            ({"h": r["h_m"], "f": r["f"], "a": r["a_m"]} for r in boundary_rows if r["family"] == "liftoff"), None)),
-        "failures": failures,
-        "params": p.to_dict(),
-        "mujoco_settings": next((r.extra.get("mujoco_settings") for (s, mdl), r in by.items() if mdl == "mujoco"),
-                                None),
-        "drake_settings": {e: runners.ENGINE_SETTINGS[e].to_dict() if runners.ENGINE_SETTINGS[e] else
-                           next((r.extra.get("drake_settings") for (s, mdl), r in by.items() if mdl == e), None)
-                           for e in ("drake", "drake-sap")},
-        "onset_settings": next((r.extra.get("onset_settings") for r in by.values() if "onset_settings" in r.extra),
-                               None),
-        "versions": versions(),
-        "provenance": provenance(),
-        "verdict_settings": {"settle_s": verdicts.SETTLE_S},
-        "command": command,
-        "wall_s": None,
-    }
-    return summary, checks
+    answers = {**checks.answers, **verdicts.ramp_answers(rows, tolerances)}
+    liftoff = next((r.pred for r in rows if r.family == "liftoff"), None)
+    return StudySummary(
+        robot=robot, mode=mode, questions=tuple(verdicts.questions(answers, tolerances.get("cross_engine"))),
+        verdicts=tuple(verdicts.verdict_rows(answers)), boundaries=tuple(rows), checks=checks,
+        delta_sweep=tuple(v for v in done if isinstance(v, DeltaRow)), tolerances=tolerances,
+        errata=tuple(errata(p, checks.gyroscopic, rows)),
+        assumptions=tuple(assumptions.table(p, by.get(("step-steer", "mujoco")), liftoff)), failures=failures,
+        extended_curves=extended_curves(p, rows), runs=by, scenarios=tuple(SCENARIO_MODELS), command=command)
 
 
-def measured_tolerances(p: Params, by: dict, rows: list[dict], variant_ramps: list) -> dict:
+def measured_tolerances(p: Params, by: Runs, rows: Sequence[RampRow],
+                        variant_runs: Sequence[RampEvaluation]) -> dict[str, Tolerance]:
     """summary.json ``tolerances``: every tolerance that is the same for all cases, from its measured
     components (`compare.resolution`): ``cross_engine`` (the agreement rule between engines); per
     verdict engine E (its ``engine`` field): ``eq5_rms_E``, ``eq5_max_E`` (fractions of Ns: E's
@@ -159,19 +147,13 @@ def measured_tolerances(p: Params, by: dict, rows: list[dict], variant_ramps: li
     if all((s, e) in by for s in ("static", "straight") for e in ENGINES):
         out["cross_engine"] = cross_engine(p, {e: by[("static", e)] for e in ENGINES},
                                            {e: by[("straight", e)] for e in ENGINES})
-    pairs: dict[str, list] = {}
-    for _pt, v in variant_ramps:
-        pairs.setdefault(v["variant"], []).append((v["row"], v["entry"]))
-    rates = tuple(label for label in pairs if label.startswith("rate"))
     for engine in ENGINES:
         base = by.get(("step-steer", engine))
         if base is not None:
-            variants = {m: by[("step-steer", m)] for m in boundaries.CONTACT_VARIANTS[engine]
-                        if ("step-steer", m) in by}
-            rms, mx = resolution.eq5_components(p, base, variants)
-            out[f"eq5_rms_{engine}"] = {**resolution.combine(rms, resolution.LOAD_UNIT), "engine": engine}
-            out[f"eq5_max_{engine}"] = {**resolution.combine(mx, resolution.LOAD_UNIT), "engine": engine}
-        own = (*boundaries.CONTACT_VARIANTS[engine], *rates)
-        for name, comps in resolution.variant_components(rows, pairs, engine, own).items():
-            out[f"{name}_{engine}"] = {**resolution.combine(comps), "engine": engine}
+            contact = {m: by[("step-steer", m)] for m in variants.contact_of(engine) if ("step-steer", m) in by}
+            rms, mx = resolution.eq5_components(p, base, contact)
+            out[f"eq5_rms_{engine}"] = resolution.combine(rms, resolution.LOAD_UNIT, engine)
+            out[f"eq5_max_{engine}"] = resolution.combine(mx, resolution.LOAD_UNIT, engine)
+        for name, comps in resolution.variant_components(rows, variant_runs, engine).items():
+            out[f"{name}_{engine}"] = resolution.combine(comps, engine=engine)
     return out

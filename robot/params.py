@@ -225,7 +225,7 @@ class Params:
 
     def overrides(self) -> dict:
         """The fields that differ from the paper's (what `Params().replace(**overrides)` rebuilds:
-        the one form in which a robot travels with a work point to another process)."""
+        a robot's short JSON form, as in a work point's record)."""
         paper = Params().to_dict()
         return {k: v for k, v in self.to_dict().items() if v != paper[k]}
 

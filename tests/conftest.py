@@ -20,14 +20,19 @@ def s_curve_reference(paper):
 
 @pytest.fixture(scope="session")
 def study(tmp_path_factory):
-    """The quick study (with its report and recordings), run once for every test that reads it."""
+    """The quick study (with its report and recordings), run once for every test that reads it: its
+    folder and its summary.json's content."""
+    import json
+
     from compare.study import run_study
+    from compare.summary import StudySummary
     from diffdrive.commands import publish
 
     out = tmp_path_factory.mktemp("study") / "quick"
-    summary = run_study(out, quick=True, jobs=2, command="pytest")
+    found = run_study(out, quick=True, jobs=2, command="pytest")
+    assert isinstance(found, StudySummary)  # the stages' typed result; the JSON form is the file's
     publish(out)
-    return out, summary
+    return out, json.loads((out / "summary.json").read_text())
 
 
 def pytest_collection_modifyitems(items):

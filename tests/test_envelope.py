@@ -36,9 +36,9 @@ def test_centre_of_mass_on_the_axle_slides_at_f_g():
     p = Params(a=0.0, delta=0.0)
     for R in (0.25, 1.0, 7.0):
         row = ce.limit_row(p, R)
-        assert row["limit_binding"] == "lateral_capacity"
-        assert row["limit_V_m_s"] == pytest.approx(math.sqrt(p.f * p.g * R), rel=EXACT_REL)
-        assert row["eq8_V_m_s"] == pytest.approx(math.sqrt(p.f * p.g * R), rel=EXACT_REL)
+        assert row.limit_binding == "lateral_capacity"
+        assert row.limit_V_m_s == pytest.approx(math.sqrt(p.f * p.g * R), rel=EXACT_REL)
+        assert row.eq8_V_m_s == pytest.approx(math.sqrt(p.f * p.g * R), rel=EXACT_REL)
 
 
 def test_inner_traction_limit_solves_its_linear_equation():
@@ -53,9 +53,9 @@ def test_inner_traction_limit_solves_its_linear_equation():
     q = (p.f * p.M * p.g * p.a1 / lever) / (p.f * p.M * p.h * p.a / (R * lever) + p.f * (p.M * p.h + 2 * p.Jky / p.r)
                                              / p.l + p.M * p.a * (1 / R + 1 / p.l))
     row = ce.limit_row(p, R)
-    assert (row["limit_binding"], row["limit_wheel"]) == ("inner_traction", 2)
-    assert row["limit_VOmega_m_s2"] == pytest.approx(q, rel=EXACT_REL)
-    assert row["limit_V_m_s"] == pytest.approx(math.sqrt(q * R), rel=EXACT_REL)
+    assert (row.limit_binding, row.limit_wheel) == ("inner_traction", 2)
+    assert row.limit_VOmega_m_s2 == pytest.approx(q, rel=EXACT_REL)
+    assert row.limit_V_m_s == pytest.approx(math.sqrt(q * R), rel=EXACT_REL)
 
 
 def test_eq8_and_eq13_as_speeds_and_straight_ahead():
@@ -63,12 +63,12 @@ def test_eq8_and_eq13_as_speeds_and_straight_ahead():
     the paper's robot: 2.07 m/s and 4.04 m/s. Straight ahead no steady drive slides."""
     p = Params()
     row = ce.limit_row(p, 1.0)
-    assert row["eq8_V_m_s"] == pytest.approx(math.sqrt(0.7 * 9.81 * 0.25 / 0.4), rel=EXACT_REL)
-    assert row["eq13_V_m_s"] == pytest.approx(math.sqrt(9.81 * 0.25 * 0.2 / (0.4 * 0.075)), rel=EXACT_REL)
-    assert row["limit_V_m_s"] < row["eq8_V_m_s"]  # eq. (8) leaves out the traction: the unsafe side
+    assert row.eq8_V_m_s == pytest.approx(math.sqrt(0.7 * 9.81 * 0.25 / 0.4), rel=EXACT_REL)
+    assert row.eq13_V_m_s == pytest.approx(math.sqrt(9.81 * 0.25 * 0.2 / (0.4 * 0.075)), rel=EXACT_REL)
+    assert row.limit_V_m_s < row.eq8_V_m_s  # eq. (8) leaves out the traction: the unsafe side
     straight = ce.limit_row(p, math.inf)
-    assert straight["curvature_1_m"] == 0 and straight["limit_binding"] == "none"
-    assert math.isinf(straight["limit_V_m_s"]) and math.isinf(straight["eq8_V_m_s"])
+    assert straight.curvature_1_m == 0 and straight.limit_binding == "none"
+    assert math.isinf(straight.limit_V_m_s) and math.isinf(straight.eq8_V_m_s)
 
 
 def test_default_radii_run_from_the_tightest_turn_to_straight_ahead():
@@ -85,19 +85,22 @@ def test_default_radii_run_from_the_tightest_turn_to_straight_ahead():
 
 
 # ---- the folder, with a stand-in for the engines ------------------------------------------------
-def _fake_map_row(point: dict) -> dict:
+def _fake_map_row(point):
     """What `compare.validity_map.evaluate` returns, without an engine: an onset 0.2 % after the
     limit (Drake 0.1 %), within a 1 % tolerance."""
     from compare import runners
+    from compare.store import MapRow
 
-    p = Params().replace(**point["params"])
-    _, pred = runners.ramp_for(p, point["radius"])
-    q = pred["limit"]["VOmega"]
-    late = 1.002 if point["engine"] == "mujoco" else 1.001
-    return {"engine": point["engine"], "limit_VOmega_m_s2": q, "limit_binding": pred["limit"]["binding"],
-            "sliding_onset_VOmega_m_s2": q * late, "sliding_onset_kind": "lateral", "sliding_onset_wheel": 2,
-            "sliding_mode": "both_wheels", "limit_onset_ratio": 1 / late, "onset_tolerance": 0.01,
-            "binding_matches": True}
+    lim = runners.ramp_for(point.p, point.radius_m).limit
+    q = lim.VOmega
+    late = 1.002 if point.engine == "mujoco" else 1.001
+    return MapRow(node={"radius_m": point.radius_m}, engine=point.engine, limit_VOmega_m_s2=q,
+                  limit_binding=lim.binding, eq8_VOmega_m_s2=0.0, eq13_VOmega_m_s2=0.0, ext13_VOmega_m_s2=None,
+                  sliding_onset_VOmega_m_s2=q * late, sliding_onset_kind="lateral", sliding_onset_wheel=2,
+                  sliding_mode="both_wheels", sliding_onset_criterion="axle_capacity", slip_detected_VOmega_m_s2=None,
+                  observed_until_VOmega_m_s2=q * late, limit_status="holds", eq8_status=None, eq8_onset_ratio=None,
+                  limit_onset_ratio=1 / late, onset_tolerance=0.01, binding_matches=True, eq5_inner_err_over_Ns=None,
+                  ext5_inner_err_over_Ns=None, eq5_tolerance_over_Ns=0.0)
 
 
 @pytest.fixture
@@ -107,7 +110,7 @@ def fake_engines(monkeypatch):
     calls = []
 
     def fake(point):
-        calls.append((point["engine"], point["radius"]))
+        calls.append((point.engine, point.radius_m))
         return _fake_map_row(point)
 
     monkeypatch.setattr(vm, "evaluate", fake)
@@ -152,7 +155,7 @@ def test_interrupted_run_resumes_to_the_same_csv(tmp_path, fake_engines, monkeyp
     def dies_second(point):
         if len(fake_engines) > n:
             raise KeyboardInterrupt
-        fake_engines.append((point["engine"], point["radius"]))
+        fake_engines.append((point.engine, point.radius_m))
         return _fake_map_row(point)
 
     monkeypatch.setattr(vm, "evaluate", dies_second)
@@ -161,7 +164,7 @@ def test_interrupted_run_resumes_to_the_same_csv(tmp_path, fake_engines, monkeyp
     assert len(list((tmp_path / "cut" / "points").glob("*.json"))) == 1
     assert not (tmp_path / "cut" / ce.CSV).exists()
     fake_engines.clear()
-    monkeypatch.setattr(vm, "evaluate", lambda pt: fake_engines.append(pt["engine"]) or _fake_map_row(pt))
+    monkeypatch.setattr(vm, "evaluate", lambda pt: fake_engines.append(pt.engine) or _fake_map_row(pt))
     ce.run_envelope(p, tmp_path / "cut", RADII, ENGINE_RADII)
     assert len(fake_engines) == n - 1, "a finished point was run again"
     assert (tmp_path / "cut" / ce.CSV).read_bytes() == whole
@@ -281,7 +284,7 @@ def test_example_robots_load_and_give_every_value_a_source():
             if re.match(r"^\s*[A-Za-z_0-9]+\s*=", line):
                 assert "#" in line.split("=", 1)[1], f"{f.name}: no source for {line.strip()}"
         row = ce.limit_row(p, 5 * p.l)
-        assert 0 < row["limit_V_m_s"] < row["eq8_V_m_s"] * 1.5 and row["limit_binding"] != "none", f.name
+        assert 0 < row.limit_V_m_s < row.eq8_V_m_s * 1.5 and row.limit_binding != "none", f.name
     small, large = (Params.load_toml(ROOT / "examples" / "robots" / n) for n in ("turtlebot3_burger.toml",
                                                                                  "pioneer3dx.toml"))
     assert small.M < Params().M < large.M

@@ -14,7 +14,9 @@ import pytest
 
 from compare import executor, runners
 from compare.executor import check_scheduler, reach_scheduler, run_points
+from compare.points import RunPoint
 from robot.errors import UserError
+from robot.params import Params
 
 PROMPT_S = 20.0  # s: a refusal made before (or instead of) waiting on a connection, on a loaded machine
 
@@ -23,12 +25,6 @@ def _maybe_fail(point):
     if point["x"] == 2:
         raise RuntimeError("boom")
     return point["x"] * 10
-
-
-def _straight(point):
-    """A real, cheap point: the reference integrator on `straight`, reduced to a few numbers."""
-    res = runners.named({"scenario": "straight", "model": "analytic", "params": point["params"]})
-    return {"t_end": float(res.t[-1]), "x_end": float(res["x_m"][-1]), "V": res["V_m_s"]}
 
 
 def _started_at(point):
@@ -69,13 +65,14 @@ def test_dask_matches_local_and_records_failures(cluster):
 
 @pytest.mark.slow  # over a second (the fast subset stays under a minute)
 def test_dask_real_point_identical(cluster):
-    points = [{"params": {}}, {"params": {"U0": 5.0}}]
-    local = run_points(_straight, points, jobs=1)
-    remote = run_points(_straight, points, executor="dask", scheduler=cluster)
+    """A real, cheap point (the reference integrator on `straight`) through Dask: the same run."""
+    points = [RunPoint("straight", "analytic", Params()), RunPoint("straight", "analytic", Params(U0=5.0))]
+    local = run_points(runners.named, points, jobs=1)
+    remote = run_points(runners.named, points, executor="dask", scheduler=cluster)
     for a, b in zip(local, remote, strict=True):
         assert a.ok and b.ok
-        assert a.value["t_end"] == b.value["t_end"] and a.value["x_end"] == b.value["x_end"]
-        np.testing.assert_array_equal(a.value["V"], b.value["V"])
+        for column in ("t_s", "x_m", "V_m_s"):
+            np.testing.assert_array_equal(a.value[column], b.value[column])
 
 
 def test_unreachable_scheduler_is_a_quick_user_error():

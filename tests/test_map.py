@@ -15,8 +15,11 @@ import pandas as pd
 import pytest
 
 from compare import map_grid
+from compare.points import RampPoint
+from compare.store import MapRow, StoredPoint, code_version, point_key
 from compare.validity_map import TABLE, run_map
 from robot.errors import UserError
+from robot.params import Params
 
 TINY = """
 [grid]
@@ -53,14 +56,15 @@ def test_bad_grids_are_refused_before_any_run(tmp_path, text, match):
 
 
 def test_keys_follow_what_decides_a_point():
-    v = map_grid.code_version()
-    pt = {"kind": "ramp", "family": "map", "params": {"h": 0.2}, "radius": 1.0, "engine": "mujoco"}
-    assert map_grid.point_key(pt, v) == map_grid.point_key(dict(pt), v)
-    assert map_grid.point_key({**pt, "radius": 2.0}, v) != map_grid.point_key(pt, v)
-    assert map_grid.point_key({**pt, "engine": "drake"}, v) != map_grid.point_key(pt, v)
-    assert map_grid.point_key(pt, v + "x") != map_grid.point_key(pt, v)
-    # the paper's value given explicitly is the same point as the default
-    assert map_grid.point_key({**pt, "params": {"h": 0.2, "f": 0.7}}, v) == map_grid.point_key(pt, v)
+    v = code_version()
+    pt = RampPoint("map", Params(h=0.2), 1.0, "mujoco", shown=("h",))
+    assert point_key(pt, v) == point_key(pt.replace(), v)
+    assert point_key(pt.replace(radius_m=2.0), v) != point_key(pt, v)
+    assert point_key(pt.replace(engine="drake"), v) != point_key(pt, v)
+    assert point_key(pt.replace(rate_factor=2.0), v) != point_key(pt, v)
+    assert point_key(pt, v + "x") != point_key(pt, v)
+    # the paper's value given explicitly is the same point as the default; what a row shows is not a key
+    assert point_key(pt.replace(p=Params(h=0.2, f=0.7), shown=("h", "f")), v) == point_key(pt, v)
 
 
 def _records(out: Path) -> dict[str, tuple[float, str]]:
@@ -81,7 +85,7 @@ def test_killed_map_resumes_without_losing_or_rerunning(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     before = _records(out)
-    every = [map_grid.point_key(pt, map_grid.code_version()) for pt in map_grid.points(map_grid.load_grid(grid))]
+    every = [point_key(pt, code_version()) for pt in map_grid.points(map_grid.load_grid(grid))]
     assert 1 <= len(before) < len(every), "the kill must land between points"
     table = run_map(out, grid, jobs=1)
     after = _records(out)
@@ -114,10 +118,9 @@ def test_a_changed_grid_reuses_shared_points(tmp_path, monkeypatch):
     import compare.validity_map as vm
 
     def fake(point):
-        if not point.get("variant"):  # the resolution variants run on their nodes once, like any point
-            calls.append((point["params"]["a"], point["radius"]))
-        return {"h_m": point["params"]["h"], "a_m": point["params"]["a"], "radius_m": point["radius"],
-                "engine": point["engine"]}
+        if not point.variant:  # the resolution variants run on their nodes once, like any point
+            calls.append((point.p.a, point.radius_m))
+        return MapRow({"h_m": point.p.h, "a_m": point.p.a, "radius_m": point.radius_m}, point.engine)
 
     monkeypatch.setattr(vm, "evaluate", fake)
     run_map(out, _grid(tmp_path, TINY.replace("radius = [1.0, 2.0]", "radius = [1.0]")), jobs=1)
@@ -131,9 +134,9 @@ def test_a_failing_point_is_recorded_and_the_rest_finish(tmp_path, monkeypatch):
     import compare.validity_map as vm
 
     def fake(point):
-        if point["params"]["a"] == 0.15:
+        if point.p.a == 0.15:
             raise UserError("boom")
-        return {"a_m": point["params"]["a"], "radius_m": point["radius"], "engine": point["engine"]}
+        return MapRow({"a_m": point.p.a, "radius_m": point.radius_m}, point.engine)
 
     monkeypatch.setattr(vm, "evaluate", fake)
     table = run_map(tmp_path / "map", _grid(tmp_path), jobs=1)
@@ -237,17 +240,19 @@ def test_the_map_measures_its_common_tolerance_components():
     variants = map_grid.variant_points(grid)
     nodes = map_grid.resolution_nodes(grid)
     assert len(nodes) == 4 and {n["radius"] for n in nodes} == {1.0}
-    assert sum(v["engine"].startswith("drake") for v in variants) == 2 * 2
-    assert map_grid.count(grid)["mujoco"] == sum(pt["engine"].startswith("mujoco") for pt in map_grid.points(grid))
+    assert sum(v.engine.startswith("drake") for v in variants) == 2 * 2
+    assert map_grid.count(grid)["mujoco"] == sum(pt.engine.startswith("mujoco") for pt in map_grid.points(grid))
     table = pd.DataFrame([{"h_m": 0.1, "radius_m": 1.0, "engine": e, "sliding_onset_VOmega_m_s2": 2.0,
                            "limit_VOmega_m_s2": 2.03, "eq8_VOmega_m_s2": 3.0, "observed_until_VOmega_m_s2": 2.2,
                            "sliding_onset_kind": "lateral", "onset_tolerance": 0.001, "error": None}
                           for e in ("mujoco", "drake")])
-    row = {"h_m": 0.1, "radius_m": 1.0}
-    recs = [{"point": {"variant": "rate x2"}, "row": {**row, "engine": "mujoco", "sliding_onset_VOmega_m_s2": 2.04}},
-            {"point": {"variant": "drake-stiff"}, "row": {**row, "engine": "drake-stiff",
-                                                         "sliding_onset_VOmega_m_s2": 1.99}}]
+    node = {"h_m": 0.1, "radius_m": 1.0}
+    pt = RampPoint("map", Params(h=0.1), 1.0)
+    recs = [(pt.replace(rate_factor=2.0, variant="rate x2"),
+             StoredPoint("k1", "v", 0.0, MapRow(node, "mujoco", sliding_onset_VOmega_m_s2=2.04), None)),
+            (pt.replace(engine="drake-stiff", variant="drake-stiff"),
+             StoredPoint("k2", "v", 0.0, MapRow(node, "drake-stiff", sliding_onset_VOmega_m_s2=1.99), None))]
     common = common_components(table, recs)
-    assert common["mujoco"]["value"] == pytest.approx(0.02) and common["drake"]["value"] == pytest.approx(0.025)
+    assert common["mujoco"].value == pytest.approx(0.02) and common["drake"].value == pytest.approx(0.025)
     judged = with_common_tolerance(table, common)
     assert list(judged["limit_status"]) == ["holds", "holds"] and list(table["onset_tolerance"]) == [0.001, 0.001]

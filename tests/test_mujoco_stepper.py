@@ -48,7 +48,7 @@ def _assert_same_run(a, b) -> None:
 
 
 def _ramp(p):
-    return ramp_scenario(p, ramp_for(p, 1.0)[0], name="ramp")
+    return ramp_scenario(p, ramp_for(p, 1.0).ramp, name="ramp")
 
 
 def _s_curve_start(p):

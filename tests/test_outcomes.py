@@ -3,16 +3,20 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from compare import verdicts
+from compare.inner_wheel import InnerWheel
+from compare.observed import Observation
 from compare.outcomes import OUTCOMES, EngineAnswer, counts, judged, outcome_of, questions
-from compare.resolution import ONSET_UNIT, combine, component
-from compare.tolerances import agreement_bound, engines_agree
+from compare.resolution import LOAD_UNIT, ONSET_UNIT, Component, Tolerance, combine, component
+from compare.rows import EngineEntry, RampPredictions
+from compare.tolerances import SPEED_UNIT, agreement_bound, engines_agree
 
-CROSS = {"value": 2e-4, "components": [
-    {"name": "straight V", "value": 1e-3, "unit": "1 (of max V)", "measured": True},
-    {"name": "static N1", "value": 1e-5, "unit": "1 (of Ns)", "measured": True}]}
+CROSS = Tolerance(2e-4, "1", "the largest component", (Component("straight V", 1e-3, SPEED_UNIT, "constructed"),
+                                                       Component("static N1", 1e-5, LOAD_UNIT, "constructed")))
 
 
 def _agree(a, b):
@@ -44,11 +48,11 @@ def test_agreement_bound_is_converted_to_the_verdicts_unit():
 
 def test_combine_refuses_a_component_in_another_unit_or_not_measured():
     ok = component("detector: circle margin halved or doubled", 0.002, "this run")
-    assert combine([ok, ok])["value"] == pytest.approx(0.004)
+    assert combine([ok, ok]).value == pytest.approx(0.004)
     with pytest.raises(ValueError, match="not measured in"):
-        combine([ok, {**ok, "unit": "1 (of max V)"}])
+        combine([ok, ok.replace(unit=SPEED_UNIT)])
     with pytest.raises(ValueError, match="not measured in"):
-        combine([{**ok, "measured": False}])
+        combine([ok.replace(measured=False)])
 
 
 def test_questions_count_every_outcome():
@@ -60,28 +64,33 @@ def test_questions_count_every_outcome():
 
 
 def _row(**kw):
-    row = {"family": "liftoff", "h_m": 0.5, "f": 1.0, "a_m": 0.02, "radius_m": 1.0, "eq8_slip_VOmega": 9.0,
-           "limit_VOmega": 3.0, "eq13_liftoff_VOmega": 3.6, "ext_liftoff_VOmega": 3.5,
-           "limit_binding": "inner_traction",
-           "limit_wheel": 2}
-    return {**row, **kw}
-
-
-def _entry(**kw):
-    e = {"sliding_onset_VOmega": None, "sliding_onset_kind": "none", "sliding_onset_criterion": None,
-         "sliding_onset_wheel": None, "sliding_mode": None, "sliding_onset_margin_spread": 0.001,
-         "sliding_onset_sustain_spread": 0.0, "sliding_onset_log_rate_move": 0.0005, "observed_until_VOmega": 3.3,
-         "liftoff_VOmega": None, "liftoff_wheel": None, "liftoff_extrapolated_VOmega": None,
-         "inner_N_err_eq5_over_Ns": None, "inner_N_err_ext_over_Ns": None}
-    return {**e, **kw}
+    """A lift-off ramp's predictions (V |Omega| in m/s^2), constructed."""
+    row = dict(h_m=0.5, f=1.0, a_m=0.02, radius_m=1.0, eq8_slip_VOmega=9.0, eq13_liftoff_VOmega=3.6,
+               ext_liftoff_VOmega=3.5, limit_VOmega=3.0, limit_binding="inner_traction", limit_wheel=2,
+               limit_kind1=None, limit_kind2="longitudinal", equal_split_VOmega=None, equal_split_wheel=None,
+               proportional_split_VOmega=None, proportional_split_wheel=None, ramp_VOmega_start=1.8,
+               ramp_VOmega_end=3.96, ramp_dVdt_m_s2=0.05, ramp_duration_s=10.0)
+    return RampPredictions(**{**row, **kw})
 
 
 COMMON = [component("ramp: ramp rate times 2", 0.005, "constructed")]
+_INNER = {f.name for f in dataclasses.fields(InnerWheel)}
+
+
+def _entry(**kw):
+    """An engine's entry, constructed (keys of `Observation` and `InnerWheel`), with its tolerances
+    (`COMMON` as every tolerance's common component)."""
+    obs = dict(sliding_onset_margin_spread=0.001, sliding_onset_sustain_spread=0.0, sliding_onset_log_rate_move=0.0005,
+               observed_until_VOmega=3.3)
+    obs.update({k: v for k, v in kw.items() if k not in _INNER})
+    e = EngineEntry(Observation(**obs), InnerWheel(**{k: v for k, v in kw.items() if k in _INNER}))
+    common = {name: COMMON for name in verdicts.COMMON_TOLERANCES}
+    return e.replace(tolerances=verdicts.ramp_tolerances(e, common))
 
 
 def _answers(row, entry):
     answers = {}
-    verdicts.sliding_answers(answers, row, entry, "case", "mujoco", "here", COMMON)
+    verdicts.sliding_answers(answers, row, entry, "case", "mujoco", "here")
     return {c: a["mujoco"] for (c, *_), a in answers.items()}
 
 
@@ -111,10 +120,9 @@ def test_eq13_is_preempted_where_the_robot_slid_first():
     extrapolated lift-off are preempted, with the margin sliding onset / predicted lift-off."""
     row = _row()
     e = _entry(sliding_onset_VOmega=3.0, sliding_onset_kind="longitudinal", sliding_onset_criterion="traction",
-               liftoff_extrapolated_VOmega=3.55, liftoff_extrapolation_tolerance={"components": []})
+               liftoff_extrapolated_VOmega=3.55, liftoff_fit_spread=0.0, liftoff_margin_spread=0.0)
     answers = {}
-    common = {"onset": COMMON, "liftoff_detected": COMMON, "liftoff_extrapolation": COMMON}
-    verdicts.liftoff_answers(answers, row, e, "case", "mujoco", "here", common, {"value": 0.003})
+    verdicts.liftoff_answers(answers, row, e, "case", "mujoco", "here", combine([], LOAD_UNIT))
     got = {(c, m): a["mujoco"] for (c, m, *_), a in answers.items()}
     for key in (("13", "onset_ratio"), ("13", "onset_ratio_extrapolated"), ("13-ext", "onset_ratio")):
         assert got[key].status == "preempted"
@@ -123,10 +131,9 @@ def test_eq13_is_preempted_where_the_robot_slid_first():
 
 def test_eq13_is_judged_where_a_wheel_really_lifted_first():
     row = _row()
-    e = _entry(sliding_onset_kind="liftoff", liftoff_VOmega=3.58, liftoff_wheel=2,
-               liftoff_detected_tolerance={"components": [component("detector", 0.001, "x")]})
+    e = _entry(sliding_onset_kind="liftoff", liftoff_VOmega=3.58, liftoff_wheel=2, liftoff_detected_VOmega=3.58,
+               liftoff_detected_sustain_spread=0.001)
     answers = {}
-    common = {"onset": COMMON, "liftoff_detected": COMMON, "liftoff_extrapolation": COMMON}
-    verdicts.liftoff_answers(answers, row, e, "case", "mujoco", "here", common, {"value": 0.003})
+    verdicts.liftoff_answers(answers, row, e, "case", "mujoco", "here", combine([], LOAD_UNIT))
     got = answers[("13", "onset_ratio", "case", ONSET_UNIT)]["mujoco"]
     assert got.status == "holds" and got.value == pytest.approx(3.6 / 3.58) and got.tolerance == pytest.approx(0.006)

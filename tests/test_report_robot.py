@@ -17,6 +17,7 @@ def _text(section) -> str:
 
 def test_the_papers_robot_says_so():
     _, robot = prepare(Params())
+    robot = robot.to_dict()
     text = _text(sec_robot(SimpleNamespace(summary={"robot": robot})))
     assert "The paper's robot" in text and "V_top" in text and "stable" in text
 
@@ -24,6 +25,7 @@ def test_the_papers_robot_says_so():
 def test_another_robot_lists_its_differences_and_what_was_scaled():
     small = Params.load_toml(Path(__file__).resolve().parents[1] / "examples" / "robots" / "turtlebot3_burger.toml")
     _, robot = prepare(small)
+    robot = robot.to_dict()
     assert robot["scale"] == 0.4 and set(robot["differs_from_paper"]) >= {"l", "m1", "sensor_distance"}
     text = _text(sec_robot(SimpleNamespace(summary={"robot": robot})))
     assert "differs from the paper's in" in text and "Sensor bar scaled" in text

@@ -15,21 +15,21 @@ from robot.scenarios import SCENARIOS, get
 
 def test_the_papers_robot_runs_the_papers_sweeps_exactly(paper):
     p, robot = prepare(paper)
-    assert p == paper and robot["scale"] == 1.0 and not robot["notes"] and not robot["differs_from_paper"]
+    assert p == paper and robot.scale == 1.0 and not robot.notes and not robot.to_dict()["differs_from_paper"]
     plan = boundaries.plan(paper, quick=False)
-    assert sorted({r["radius"] for r in plan}) == [0.5, 1.0, 2.0]
-    assert sorted({r["params"]["h"] for r in plan}) == [0.075, 0.375, 0.5]
-    assert sorted({r["params"]["f"] for r in plan}) == [0.4, 0.7, 1.0, 1.5]
-    assert sorted({r["params"].get("a", 0.15) for r in plan}) == [0.005, 0.02, 0.05, 0.15]
+    assert sorted({r.radius_m for r in plan}) == [0.5, 1.0, 2.0]
+    assert sorted({r.p.h for r in plan}) == [0.075, 0.375, 0.5]
+    assert sorted({r.p.f for r in plan}) == [0.4, 0.7, 1.0, 1.5]
+    assert sorted({r.p.a for r in plan}) == [0.005, 0.02, 0.05, 0.15]
     assert all(get(name, paper) is SCENARIOS[name] for name in SCENARIOS)
 
 
 def test_a_robot_half_the_size_gets_the_sweeps_at_half_the_size(paper):
     small = paper.replace(l=0.1, r=0.0375, a=0.075)
     plan = boundaries.plan(small, quick=False)
-    assert sorted({r["radius"] for r in plan}) == [0.25, 0.5, 1.0]
-    assert sorted({r["params"]["h"] for r in plan if r["family"] == "boundary"}) == [0.0375, 0.1875, 0.25]
-    assert sorted({r["params"]["a"] for r in plan if r["family"] == "liftoff"}) == [0.0025, 0.01, 0.025]
+    assert sorted({r.radius_m for r in plan}) == [0.25, 0.5, 1.0]
+    assert sorted({r.p.h for r in plan if r.family == "boundary"}) == [0.0375, 0.1875, 0.25]
+    assert sorted({r.p.a for r in plan if r.family == "liftoff"}) == [0.0025, 0.01, 0.025]
     curve, paper_curve = get("s-curve", small), get("s-curve")
     assert curve.x_stop == pytest.approx(paper_curve.x_stop / 2) and curve.start[:2] == (0.15, 0.5)
     assert curve.path.pieces[1] == ("arc", 3.0, paper_curve.path.pieces[1][2])
@@ -48,7 +48,5 @@ def test_a_robot_too_weak_to_roll_is_refused(paper):
 
 
 def test_points_carry_the_robot_to_every_model():
-    from compare.runners import params_of
-
     small = Params().replace(l=0.1)
-    assert all(params_of(pt).l == 0.1 for pt in boundaries.points(True, small))
+    assert all(pt.p.l == 0.1 for pt in boundaries.points(True, small))

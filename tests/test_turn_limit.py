@@ -22,9 +22,9 @@ def test_centre_of_mass_on_the_axle_reduces_to_eq8():
     boundary 2 f Ns / M with Ns = M g / 2 (hand value for f = 0.7: 0.7 * 9.81 = 6.867 m/s^2)."""
     p = Params().replace(a=0.0, delta=0.0, h=0.075)
     lim = turn_limit(p, 1.0)
-    assert lim["VOmega"] == pytest.approx(6.867, rel=ROOT_RTOL)
-    assert lim["binding"] == "lateral_capacity"
-    assert lim["Fx1_N"] == pytest.approx(0.0, abs=1e-9) and lim["Fx2_N"] == pytest.approx(0.0, abs=1e-9)
+    assert lim.VOmega == pytest.approx(6.867, rel=ROOT_RTOL)
+    assert lim.binding == "lateral_capacity"
+    assert lim.Fx1_N == pytest.approx(0.0, abs=1e-9) and lim.Fx2_N == pytest.approx(0.0, abs=1e-9)
 
 
 @pytest.mark.parametrize(("h", "f", "R"), [(0.075, 0.7, 1.0), (0.075, 0.4, 0.5), (0.375, 0.7, 1.0), (0.5, 0.4, 2.0)])
@@ -33,10 +33,10 @@ def test_at_the_limit_the_binding_constraint_is_exactly_full(h, f, R):
     below it some split (each wheel's lateral capacity, scaled) keeps both wheels inside their circles."""
     p = Params().replace(h=h, f=f)
     lim = turn_limit(p, R)
-    m = turn_state(p, R, lim["VOmega"]).margins()
-    assert m[lim["binding"]] == pytest.approx(0.0, abs=1e-7)
+    m = turn_state(p, R, lim.VOmega).margins()
+    assert m[lim.binding] == pytest.approx(0.0, abs=1e-7)
     assert min(m.values()) >= -1e-7
-    st = turn_state(p, R, lim["VOmega"] * (1 - 1e-3))
+    st = turn_state(p, R, lim.VOmega * (1 - 1e-3))
     c1, c2 = st.capacities
     share = c1 / (c1 + c2)
     for Fx, Fy, N in ((st.Fx1, share * st.Fy, st.N1), (st.Fx2, (1 - share) * st.Fy, st.N2)):
@@ -47,19 +47,19 @@ def test_at_the_limit_the_binding_constraint_is_exactly_full(h, f, R):
 def test_limit_is_never_below_a_fixed_split(h, f, R):
     """The determinate limit is the best split's: no fixed split (equal, proportional) holds longer."""
     p = Params().replace(h=h, f=f, a=0.02 if f == 1.0 else 0.15)
-    q = turn_limit(p, R)["VOmega"]
+    q = turn_limit(p, R).VOmega
     for split in ("equal", "proportional"):
-        assert first_saturation(p, R, split=split)["VOmega"] <= q * (1 + ROOT_RTOL)
+        assert first_saturation(p, R, split=split).VOmega <= q * (1 + ROOT_RTOL)
 
 
 def test_binding_constraint_by_height():
     """A low robot loses the lateral force as a whole; a tall one loses the inner wheel's traction
     first (its load, and with it its friction circle, falls while it must still brake)."""
     p = Params()
-    assert turn_limit(p.replace(h=p.r), 1.0)["binding"] == "lateral_capacity"
+    assert turn_limit(p.replace(h=p.r), 1.0).binding == "lateral_capacity"
     tall = turn_limit(p.replace(h=0.5), 1.0)
-    assert tall["binding"] == "inner_traction" and tall["wheel"] == 2 and tall["kind2"] == "longitudinal"
-    assert tall["c2_N"] == pytest.approx(0.0, abs=1e-6)
+    assert tall.binding == "inner_traction" and tall.wheel == 2 and tall.kind2 == "longitudinal"
+    assert tall.c2_N == pytest.approx(0.0, abs=1e-6)
 
 
 def test_forces_are_the_rigid_body_ones():
