@@ -39,8 +39,8 @@ TINY_GRID = "[grid]\nh = [0.075]\na = [0.05, 0.15]\nf = [0.7]\nradius = [1.0, 2.
 def fake_study(tmp_path) -> Path:
     """A study folder complete as far as `report`'s checks go: every run the study writes (copies of
     one analytic run), the reference paths, the tables and a summary.json that names the scenarios."""
-    from compare.variants import CONTACT as CONTACT_VARIANTS
     from compare.study import SCENARIO_MODELS
+    from compare.variants import CONTACT as CONTACT_VARIANTS
 
     one = tmp_path / "one"
     assert main(RUN + ["--out", str(one)]) == 0
