@@ -13,8 +13,8 @@ from analytic import equations as eq
 from analytic.batched import ParamBatch
 from analytic.model import II1, II2, IOM, IPHI1, IPHI2, IPSI, IV, IX, IY
 from diffdrive import bench
+from diffdrive.bench import doc, render
 from diffdrive.bench import models as bench_models
-from diffdrive.bench import render
 from diffdrive.bench.common import entry
 from robot import controller, sensor
 from robot.arrays import source_stamp
@@ -212,14 +212,14 @@ def test_document_is_made_from_the_result(tmp_path):
     assert "| one boundary ramp, drake, h = 0.5 m, R = 1 m | 3 | 8.33 |" in text  # 10,000 x 3 s / 3600
     assert "h = 0.5 m, R = 1 m | 9" not in text  # the rate variant's point is not a kind of point
     assert "1.25x in the sum" in text and "times 1.25, the slowdown" in text
-    assert "Runs per delta-sweep point (the U0 recalibration, `iterations`): mujoco 2." in text
+    assert "iterations per delta-sweep point (each one run beyond the first, `iterations`): mujoco 2." in text
     assert "| one analytic s-curve run inside a 256-run batch (`simulate_batch`) | 0.00391 |" in text
     src = tmp_path / "bench.json"
     src.write_text(json.dumps(result))
     out = tmp_path / "perf.md"
-    assert render.main([str(src), "--out", str(out)]) == 0 and out.read_text() == text
+    assert doc.main([str(src), "--out", str(out)]) == 0 and out.read_text() == text
     src.write_text(json.dumps({"no": "entries"}))
-    assert render.main([str(src), "--out", str(tmp_path / "other.md")]) == 2 and not (tmp_path / "other.md").exists()
+    assert doc.main([str(src), "--out", str(tmp_path / "other.md")]) == 2 and not (tmp_path / "other.md").exists()
 
 
 def test_document_of_an_older_result_leaves_the_costs_out():
