@@ -55,8 +55,12 @@ def _write(path: str, text: str, append: bool = False) -> None:
 
 def cmd_check(args) -> int:
     from compare import gate
+    from diffdrive.checks import check_output_file
     from reports.gate import junit_xml, markdown
 
+    for path, kind, option in ((args.junit, "junit", "--junit"), (args.summary, "check-summary", "--summary")):
+        if path is not None:
+            check_output_file(path, kind, option)  # never over a study's file, nor another file's
     new = gate.load_study(args.study)
     if args.baseline is not None:
         result = gate.against_baseline(new, gate.load_study(args.baseline, "--baseline"), args.allow_different)

@@ -150,8 +150,17 @@ def _is_bench(file: Path) -> bool:
     return isinstance(data, dict) and "entries" in data
 
 
+def _is_junit(file: Path) -> bool:
+    return "<testsuites" in file.read_text(errors="replace")[:4096]
+
+
+def _is_check_summary(file: Path) -> bool:
+    return file.read_text(errors="replace").startswith("### diffdrive check:")  # reports.gate.markdown
+
+
 FILE_KINDS = {"rrd": ("a rerun recording", _is_rrd), "params": ("a parameter file", _is_params),
-              "mjcf": ("an MJCF model", _is_mjcf), "bench": ("a bench result", _is_bench)}
+              "mjcf": ("an MJCF model", _is_mjcf), "bench": ("a bench result", _is_bench),
+              "junit": ("a JUnit report", _is_junit), "check-summary": ("a diffdrive check summary", _is_check_summary)}
 
 
 def check_output_file(path: str, kind: str, option: str) -> Path:
@@ -169,10 +178,7 @@ def check_output_file(path: str, kind: str, option: str) -> Path:
         raise UserError(f"{option} {file}: folder {folder} does not exist")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise UserError(f"{option} {file}: folder {folder} is not writable")
-    inside = _enclosing_output(file)
-    if inside is not None:  # e.g. a study's recordings/straight.rrd: it belongs to the study
-        raise UserError(f"{option} {file}: lies inside the {inside[1]} folder {inside[0]}, whose files belong to "
-                        "it: refusing to write there; choose a file outside it")
+    refuse_inside(file, "file", option)  # e.g. a study's recordings/straight.rrd: it belongs to the study
     if file.exists():
         try:
             ok = looks_right(file)
@@ -202,16 +208,24 @@ def _enclosing_output(target: Path) -> tuple[Path, str] | None:
     return next(((anc, k) for anc in target.absolute().parents if (k := output_kind(anc))), None)
 
 
+def refuse_inside(target: Path, kind: str, option: str) -> None:
+    """A UserError if `target` (a "file", or a `kind` output folder) lies inside a diffdrive output
+    folder, whose files belong to it."""
+    inside = _enclosing_output(Path(target))
+    if inside is None:
+        return
+    what, other = ("there", "a file") if kind == "file" else (f"a {kind} folder there", "a folder")
+    raise UserError(f"{option} {target}: lies inside the {inside[1]} folder {inside[0]}, whose files belong to it: "
+                    f"refusing to write {what}; choose {other} outside it")
+
+
 def check_output_folder(path: str, kind: str, option: str = "--out") -> list[str]:
     """The output folder of a `kind` command, by the rule of the module doc; returns the notes of
     leftovers of interrupted writes it completed or removed (`robot.staging.check_output_dir`)."""
     if not str(path).strip():
         raise UserError(f"{option}: empty path")
     target = Path(path)
-    inside = _enclosing_output(target)
-    if inside is not None:
-        raise UserError(f"{option} {target}: lies inside the {inside[1]} folder {inside[0]}, whose files belong to "
-                        f"it: refusing to write a {kind} folder there; choose a folder outside it")
+    refuse_inside(target, kind, option)
     if kind == "map":
         _check_map_target(target, option)
         return []

@@ -40,6 +40,7 @@ def add_parser(sub) -> None:
 
 def cmd_envelope(args) -> None:
     """Check every input, run (or resume) the envelope, render its figure and summary."""
+    from diffdrive.checks import refuse_inside
     from diffdrive.commands import _check_pool, default_jobs, load_params
 
     pool_jobs = _check_pool(args)  # the local jobs, where it returns them
@@ -49,6 +50,7 @@ def cmd_envelope(args) -> None:
 
     if not str(args.out).strip():
         raise UserError("--out: empty path")
+    refuse_inside(Path(args.out), "envelope", "--out")
     check_out_dir(Path(args.out))
     radii = parse_radii(args.radii, "--radii", p) if args.radii is not None else None
     engine_radii = None

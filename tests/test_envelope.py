@@ -213,6 +213,8 @@ def _bad_cases(tmp: Path) -> list[tuple[list[str], str]]:
     (tmp / "a_file").write_text("x")
     (tmp / "foreign").mkdir()
     (tmp / "foreign" / "notes.txt").write_text("mine")
+    (tmp / "a_study").mkdir()
+    (tmp / "a_study" / "summary.json").write_text('{"folder_kind": "study"}')
     many = ",".join(str(0.5 + 0.1 * i) for i in range(ce.MAX_ENGINE_RADII + 1))
     return [
         (["--radii", "abc"], "'abc' is not a number"), (["--radii", "1,,2"], "'' is not a number"),
@@ -226,6 +228,7 @@ def _bad_cases(tmp: Path) -> list[tuple[list[str], str]]:
         (["--executor", "dask"], "--scheduler"), (["--scheduler", "tcp://x:1"], "only with --executor dask"),
         (["--out", str(tmp / "a_file")], "not a folder"), (["--out", str(tmp / "foreign")], "other files"),
         (["--out", str(tmp / "a_file" / "sub")], "cannot write there"),
+        (["--out", str(tmp / "a_study" / "env")], "lies inside the study folder"),
     ]
 
 

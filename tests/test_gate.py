@@ -148,3 +148,20 @@ def test_the_quick_study_against_itself_and_a_moved_copy(study, tmp_path, capsys
     (moved / "summary.json").write_text(json.dumps(summary))
     assert _run(moved, "--baseline", out) == 1
     assert f"turn-limit onset_ratio [{q['case']}]: mujoco value moved" in capsys.readouterr().err
+
+
+def test_reports_are_never_written_over_a_study_or_another_file(tmp_path, capsys):
+    """--junit and --summary refuse a file inside an output folder (a study's summary.json) and an
+    existing file of another kind, before any check; they replace their own earlier report."""
+    s = _study(tmp_path, "s")
+    other = tmp_path / "notes.md"
+    other.write_text("my notes\n")
+    for option, path in (("--junit", s / "summary.json"), ("--summary", s / "check.md"), ("--summary", other)):
+        assert _run(s, "--baseline", s, option, path) == 2
+        err = capsys.readouterr().err
+        assert option in err and len(err.strip().splitlines()) == 1, err
+    assert other.read_text() == "my notes\n" and json.loads((s / "summary.json").read_text())["mode"] == "quick"
+    junit, md = tmp_path / "r.xml", tmp_path / "r.md"
+    for _ in range(2):  # the second run replaces the first one's reports
+        assert _run(s, "--baseline", s, "--junit", junit, "--summary", md) == 0
+    assert ET.parse(junit).getroot().tag == "testsuites" and md.read_text().startswith("### diffdrive check:")
