@@ -13,30 +13,18 @@ from diffdrive.bench.common import TARGETS, entry
 
 
 # ---- 3. the sweep stage with 2 processes against 1 -----------------------------------------------
-def sweep_work(point: dict):
-    """One sweep point, as `compare.study` runs it (module level: picklable for the workers)."""
-    from compare import boundaries, delta_sweep
-
-    if point["kind"] == "delta":
-        return delta_sweep.point(point)
-    return boundaries.evaluate(point)
-
-
-def sweep_points(quick: bool = True) -> list[dict]:
-    """The study's sweep stage: the delta sweep (both models) and the ramps, in the study's order."""
-    from compare import boundaries, delta_sweep, metrics, runners
+def sweep_points(quick: bool = True) -> list:
+    """The study's sweep stage for the paper's robot (`compare.study.sweep_points`: the delta sweep
+    of the study's models, U0 calibrated to the analytic s-curve's time as the study does, and the
+    ramps), in the study's order."""
+    from compare import metrics, runners
+    from compare.points import RunPoint
+    from compare.study import sweep_points as study_sweep_points
     from robot.params import Params
 
-    try:
-        from compare.study import MODELS as models  # the study's own list of models
-    except ImportError:
-        models = ("mujoco", "analytic", "analytic-consistent")
     p = Params()
-    ref = runners.named({"scenario": "s-curve", "model": "analytic"})
-    T_target = metrics.traversal_time(ref, ref["x_m"][-1])
-    pts = [{"kind": "delta", "model": m, "delta": f * p.delta, "T_target": T_target}
-           for f in delta_sweep.factors(quick) for m in models]
-    return pts + boundaries.points(quick, p)
+    ref = runners.named(RunPoint("s-curve", "analytic", p))
+    return study_sweep_points(p, quick, metrics.traversal_time(ref, ref["x_m"][-1]))
 
 
 def _spin(n: int) -> float:
@@ -92,16 +80,8 @@ def parallel_ceiling(n: int = 10_000_000) -> dict:
             "ceiling_speedup": 2 * alone / wall}
 
 
-def _label(pt: dict) -> str:
-    if pt["kind"] == "delta":
-        return f"delta-sweep {pt['model']} delta={pt['delta']:.5g}"
-    rate = f" rate x{pt['rate_factor']:g}" if pt.get("rate_factor", 1.0) != 1.0 else ""
-    return (f"ramp {pt.get('engine', 'mujoco')}{rate} {pt['family']} h={pt['params'].get('h')} "
-            f"f={pt['params'].get('f')} a={pt['params'].get('a', 0.15)} R={pt['radius']}")
-
-
 def _iterations(value):
-    """The runs a delta-sweep point took (its result: a dict, or a record with that field)."""
+    """The root-finding iterations a delta-sweep point took (its row: a record, or its dict form)."""
     return value.get("iterations") if isinstance(value, dict) else getattr(value, "iterations", None)
 
 
@@ -110,19 +90,20 @@ def point_record(out) -> dict:
     ``engine``, ``family``, ``h_m``, ``radius_m``, ``rate_factor`` of a ramp), for the cost per kind
     of point (`diffdrive.bench.render`)."""
     pt = out.point
-    rec = {"point": _label(pt), "wall_s": out.wall_s, "kind": pt["kind"],
-           "iterations": _iterations(out.value) if out.ok and pt["kind"] == "delta" else None}
-    if pt["kind"] == "delta":
-        rec["model"] = pt["model"]
+    rec = {"point": pt.describe(), "wall_s": out.wall_s, "kind": pt.KIND,
+           "iterations": _iterations(out.value) if out.ok and pt.KIND == "delta" else None}
+    if pt.KIND == "delta":
+        rec["model"] = pt.model
     else:
-        rec.update(engine=pt.get("engine", "mujoco"), family=pt["family"], h_m=pt["params"].get("h"),
-                   radius_m=pt["radius"], rate_factor=pt.get("rate_factor", 1.0))
+        rec.update(engine=pt.variant or pt.engine, family=pt.family, h_m=pt.p.h, radius_m=pt.radius_m,
+                   rate_factor=pt.rate_factor)
     return rec
 
 
 def bench_jobs(quick_sizes: bool = True, repeats: int = 3, progress=None) -> dict:
     from compare.costs import point_cost
     from compare.executor import run_points
+    from compare.study import work
 
     points = sweep_points(quick_sizes)
     work_ceiling = workload_ceiling()
@@ -133,7 +114,7 @@ def bench_jobs(quick_sizes: bool = True, repeats: int = 3, progress=None) -> dic
         for jobs in (1, 2):
             with contextlib.redirect_stderr(io.StringIO()):  # the per-point progress lines
                 t0 = time.perf_counter()
-                outs = run_points(sweep_work, points, jobs=jobs, label="bench", cost=point_cost)
+                outs = run_points(work, points, jobs=jobs, label="bench", cost=point_cost)
                 walls[jobs] = time.perf_counter() - t0
             failed[jobs] += sum(not o.ok for o in outs)
             per_point[jobs] = [point_record(o) for o in outs]

@@ -13,7 +13,8 @@ from pathlib import Path
 from diffdrive.bench.common import TARGETS, entry
 
 DRAKE_RUN_S = 5.0  # s of simulated straight run per repeat
-# the map benchmark's grid: 6 MuJoCo ramps (h = r: short ramps), no Drake: throughput, not results
+# the map benchmark's grid: 6 MuJoCo ramps (h = r: short ramps) and the resolution variants the map
+# runs on its corner nodes, no Drake: throughput, not results (points per minute count the map's rows)
 MAP_GRID = """
 [grid]
 h = [0.075]
