@@ -19,7 +19,7 @@ summary.json ``questions`` holds `Question.to_dict()` of every question (docs/sc
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import pandas as pd
@@ -55,6 +55,12 @@ class EngineAnswer:
         return {"status": self.status, "value": self.value, "tolerance": self.tolerance, "passed": self.passed,
                 "detail": self.detail, "tolerance_name": self.tolerance_name, "margin": self.margin}
 
+    @classmethod
+    def from_dict(cls, d: Mapping[str, object]) -> EngineAnswer:
+        """An answer as summary.json has it (`to_dict`; ``passed`` follows from the status)."""
+        return cls(str(d["status"]), d.get("value"), d.get("tolerance"), str(d.get("detail") or ""),
+                   str(d.get("tolerance_name") or ""), d.get("margin"))
+
 
 def judged(value: float, tolerance: float, passed: bool | None = None, detail: str = "",
            tolerance_name: str = "") -> EngineAnswer:
@@ -78,6 +84,18 @@ class Question:
     def to_dict(self) -> dict:
         return {**{f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "engines"},
                 "engines": {name: a.to_dict() for name, a in self.engines.items()}}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, object]) -> Question:
+        """A question as summary.json has it (`to_dict`)."""
+        return cls(str(d["criterion"]), str(d["metric"]), str(d["case"]), str(d.get("unit") or ""),
+                   str(d["outcome"]), str(d.get("detail") or ""),
+                   {name: EngineAnswer.from_dict(a) for name, a in (d.get("engines") or {}).items()})
+
+    @property
+    def key(self) -> tuple[str, str, str]:
+        """What identifies the question across studies: criterion, metric and case."""
+        return self.criterion, self.metric, self.case
 
 
 def shown(value: float, unit: str) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -44,9 +45,8 @@ def run(model: str, p: Params, scenario: Scenario, duration_s: float | None = No
     """`model` is a contact engine of ENGINES ("mujoco", "drake", "drake-sap"), "analytic" (eq. 3 as
     printed) or "analytic-consistent"."""
     if model in ANALYTIC_MODELS:
-        res = simulate(p.replace(gyroscopic=ANALYTIC_MODELS[model]), scenario, duration_s)
-        res.model = model
-        return res
+        return dataclasses.replace(simulate(p.replace(gyroscopic=ANALYTIC_MODELS[model]), scenario, duration_s),
+                                   model=model)
     if model not in ENGINE_SETTINGS:
         raise UserError(f"unknown model {model!r}; known: {', '.join((*ENGINES, *ANALYTIC_MODELS))}")
     engine = run_mujoco if model.startswith("mujoco") else run_drake
@@ -54,8 +54,7 @@ def run(model: str, p: Params, scenario: Scenario, duration_s: float | None = No
                  duration_s=scenario.duration_s if duration_s is None else duration_s,
                  x_stop=scenario.x_stop, start=scenario.start, initial_velocity=scenario.initial_velocity,
                  name=scenario.name, settings=ENGINE_SETTINGS[model])
-    res.model = model
-    return res
+    return dataclasses.replace(res, model=model)  # the engine names itself; the study names its variant
 
 
 def named(point: RunPoint) -> RunResult:

@@ -2,18 +2,18 @@
 node of a grid over the robot's parameters and the turn radius (`compare.map_grid`), each judged
 as the study judges its ramps, into one table.
 
-Each point (a row of ``map.parquet``, SI units in the names; docs/map.md):
+Each point (a row of ``map.parquet``, `compare.store.MapRow`, SI units in the names; docs/map.md):
 
 * the robot and the turn: every grid axis (``h_m``, ``a_m``, ``f``, ``radius_m``, ...), ``engine``;
 * predictions: ``limit_VOmega_m_s2`` and ``limit_binding`` (the determinate turn limit),
   ``eq8_VOmega_m_s2``, ``eq13_VOmega_m_s2``, ``ext13_VOmega_m_s2``;
 * the engine's observation: ``sliding_onset_VOmega_m_s2``, ``sliding_onset_kind``,
-  ``sliding_onset_wheel``, ``sliding_mode``; ``eq8_onset_ratio``, ``limit_onset_ratio`` and their
-  ``onset_tolerance`` (the ramp's own measured resolution: the detector's timing on it, the
-  quasi-static load bound, the detector's threshold halved/doubled and the log rate halved);
-  ``binding_matches``;
+  ``sliding_onset_wheel``, ``sliding_mode``, ``sliding_onset_criterion``; ``eq8_onset_ratio``,
+  ``limit_onset_ratio``, their statuses and their ``onset_tolerance`` (measured: the detector's
+  circle margin and sustain time halved and doubled and the log rate halved on this run, and the
+  engine's common components, `common_components`); ``binding_matches``;
 * eq. (5) on the ramp: ``eq5_inner_err_over_Ns`` and ``ext5_inner_err_over_Ns`` (the inner wheel's
-  load over the trusted part, `compare.boundaries`), with ``eq5_tolerance_over_Ns`` (the
+  load over the trusted part, `compare.inner_wheel`), with ``eq5_tolerance_over_Ns`` (the
   prediction's move when the derivative window is halved/doubled and the log rate halved, on this
   run: `compare.resolution`);
 * ``key``, ``code_version``, ``error`` (a failed point keeps its error; the others finish),

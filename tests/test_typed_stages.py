@@ -10,7 +10,6 @@ annotation is a bare ``dict``, ``Any``, or a mapping whose values are dicts, ``A
 
 Left out, each for a reason:
 * ``to_dict`` and ``from_dict``: the JSON form, at a file boundary, by definition;
-* `compare.gate`: it compares two summary.json files as read (its input is the file form);
 * `compare.convergence`: measurement programs whose numbers go by name into a document's template.
 """
 
@@ -22,7 +21,6 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-FILE_BOUNDARY_MODULES = ("gate.py",)  # read the study's files: the JSON form is their input
 FILE_BOUNDARY_PACKAGES = ("convergence",)  # measurement programs: values by name into a template
 FILE_FORM_METHODS = ("to_dict", "from_dict")
 MAPPINGS = ("dict", "Dict", "Mapping", "MutableMapping")
@@ -31,8 +29,7 @@ UNTYPED = ("Any", "object")
 
 def _modules() -> list[Path]:
     return [f for f in sorted((ROOT / "compare").rglob("*.py"))
-            if f.name not in FILE_BOUNDARY_MODULES and not set(f.relative_to(ROOT / "compare").parts)
-            & set(FILE_BOUNDARY_PACKAGES)]
+            if not set(f.relative_to(ROOT / "compare").parts) & set(FILE_BOUNDARY_PACKAGES)]
 
 
 def _aliases(tree: ast.Module) -> dict[str, ast.expr]:
