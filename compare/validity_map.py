@@ -53,8 +53,7 @@ def evaluate(point: RampPoint) -> MapRow:
     # ramp-rate components are measured by the study (summary.json tolerances.onset_common)
     e = ran.entry.replace(tolerances=verdicts.ramp_tolerances(ran.entry, {}))
     o = e.obs
-    answers: verdicts.Answers = {}
-    verdicts.sliding_answers(answers, pred, e, "", point.engine, "")
+    answers = verdicts.sliding_answers(pred, e, "", point.engine, "")
     status = {c: a[point.engine].status for (c, *_), a in answers.items()}
     _, mx = resolution.eq5_components(point.p, res, {})
     q = o.sliding_onset_VOmega if o.slid_first else None

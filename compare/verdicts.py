@@ -115,7 +115,9 @@ def scenario_checks(p: Params, by: Mapping[tuple[str, str], RunResult], toleranc
         for engine in ENGINES:
             m = by.get((scenario, engine))
             if m is not None:
-                eq5_rows += _eq5(p, scenario, m, a, answers, engine, tolerances)
+                rows, found = _eq5(p, scenario, m, a, engine, tolerances)
+                eq5_rows += rows
+                answers = merged(answers, found)
                 eq5_series[(scenario, engine)] = eq5_on_state_table(p, m)
         m = by.get((scenario, "mujoco"))
         if m is None:
@@ -127,9 +129,18 @@ def scenario_checks(p: Params, by: Mapping[tuple[str, str], RunResult], toleranc
     return ScenarioChecks(answers, tuple(eq5_rows), eq5_series, tuple(gyro), tuple(trajectory))
 
 
-def add(answers: Answers, criterion: str, metric: str, case: str, unit: str, engine: str,
-        answer: EngineAnswer) -> None:
+def _add(answers: Answers, criterion: str, metric: str, case: str, unit: str, engine: str,
+         answer: EngineAnswer) -> None:
     answers.setdefault((criterion, metric, case, unit), {})[engine] = answer
+
+
+def merged(*parts: Answers) -> Answers:
+    """One `Answers` of several: each question's engines' answers joined."""
+    out: Answers = {}
+    for part in parts:
+        for key, by in part.items():
+            out.setdefault(key, {}).update(by)
+    return out
 
 
 def verdict_rows(answers: Answers) -> list[VerdictRow]:
@@ -143,27 +154,27 @@ def questions(answers: Answers, cross: Tolerance | None) -> list[outcomes.Questi
     return outcomes.questions(answers, lambda a, b, unit: engines_agree(a, b, cross, unit))
 
 
-def _eq5(p: Params, scenario: str, m: RunResult, a: RunResult, answers: Answers, engine: str,
-         tolerances: Tolerances) -> list[Eq5Row]:
+def _eq5(p: Params, scenario: str, m: RunResult, a: RunResult, engine: str,
+         tolerances: Tolerances) -> tuple[list[Eq5Row], Answers]:
     """Eq. (5) and 5-ext on the engine's own state, and eq. (5) as the analytic run has it; the
     tolerances are the measured ``eq5_rms`` and ``eq5_max``."""
     mask = m.t > SETTLE_S
     meas = (m["N1_N"], m["N2_N"])
     rms, mx = tolerances[f"eq5_rms_{engine}"].value, tolerances[f"eq5_max_{engine}"].value
-    rows = []
+    rows, answers = [], {}
     for eqn, label in (("5", "5"), ("5-ext", "5-ext")):
         err = metrics.force_errors(p, metrics.eq5_on_engine_state(p, m, label), meas, mask)
         rows.append(Eq5Row(scenario, engine, eqn, "engine_state", err))
-        add(answers, eqn, "N_rms_over_Ns", scenario, LOAD_UNIT, engine,
+        _add(answers, eqn, "N_rms_over_Ns", scenario, LOAD_UNIT, engine,
             judged(err.N_rms_over_Ns, rms, tolerance_name=f"eq5_rms_{engine}"))
-        add(answers, eqn, "N_max_over_Ns", scenario, LOAD_UNIT, engine,
+        _add(answers, eqn, "N_max_over_Ns", scenario, LOAD_UNIT, engine,
             judged(err.N_max_over_Ns, mx, tolerance_name=f"eq5_max_{engine}"))
     run_pred = (metrics.on_grid(a, "N1_N", m.t), metrics.on_grid(a, "N2_N", m.t))
     err = metrics.force_errors(p, run_pred, meas, mask)
     rows.append(Eq5Row(scenario, engine, "5", "analytic_run", err))
-    add(answers, "5", "N_rms_over_Ns_run", scenario, LOAD_UNIT, engine,
-        judged(err.N_rms_over_Ns, rms, tolerance_name=f"eq5_rms_{engine}"))
-    return rows
+    _add(answers, "5", "N_rms_over_Ns_run", scenario, LOAD_UNIT, engine,
+         judged(err.N_rms_over_Ns, rms, tolerance_name=f"eq5_rms_{engine}"))
+    return rows, answers
 
 
 def eq5_on_state_table(p: Params, m: RunResult) -> pd.DataFrame:
@@ -246,14 +257,15 @@ def ramp_answers(rows: Sequence[RampRow], tolerances: Tolerances) -> Answers:
             if engine not in boundaries.VERDICT_ENGINES:
                 continue
             at = f"boundaries[{i}].engines.{engine}"
-            sliding_answers(answers, r.pred, e, r.label, engine, at)
+            answers = merged(answers, sliding_answers(r.pred, e, r.label, engine, at))
             match = boundaries.binding_matches(r.pred, e.obs)
             if match is not None:
-                add(answers, "turn-limit", "binding_matches", r.label, "1 (1 = yes)", engine,
+                _add(answers, "turn-limit", "binding_matches", r.label, "1 (1 = yes)", engine,
                     judged(float(match), 0.0, match, "" if match else f"observed {e.obs.sliding_onset_criterion} "
                            f"(wheel {e.obs.sliding_onset_wheel}), predicted {r.pred.limit_binding}", "exact"))
             if r.family == "liftoff":
-                liftoff_answers(answers, r.pred, e, r.label, engine, at, tolerances[f"eq5_max_{engine}"])
+                answers = merged(answers, liftoff_answers(r.pred, e, r.label, engine, at,
+                                                          tolerances[f"eq5_max_{engine}"]))
     return answers
 
 
@@ -269,9 +281,10 @@ def onset_status(pred: float, obs: float | None, until: float, lifted_first: boo
     return "fails" if pred / until < 1 - tol else "censored"
 
 
-def sliding_answers(answers: Answers, pred: RampPredictions, e: EngineEntry, case: str, engine: str,
-                    at: str) -> None:
-    """Eq. (8) and the determinate limit against the engine's sliding onset (`e` with its tolerances)."""
+def sliding_answers(pred: RampPredictions, e: EngineEntry, case: str, engine: str, at: str) -> Answers:
+    """Eq. (8) and the determinate limit against the engine's sliding onset (`e` with its tolerances;
+    `at`: where its tolerance is written)."""
+    answers: Answers = {}
     o: Observation = e.obs
     obs, until = o.sliding_onset_VOmega, o.observed_until_VOmega
     tol = e.tolerances.onset.value
@@ -291,17 +304,19 @@ def sliding_answers(answers: Answers, pred: RampPredictions, e: EngineEntry, cas
         else:
             ans = EngineAnswer("censored", detail=f"the ramp ended at V|Omega| = {until:.4g} m/s^2 without a sliding "
                                f"onset, before the predicted {q:.4g} m/s^2")
-        add(answers, eqn, "onset_ratio", case, ONSET_UNIT, engine, ans)
+        _add(answers, eqn, "onset_ratio", case, ONSET_UNIT, engine, ans)
+    return answers
 
 
-def liftoff_answers(answers: Answers, pred: RampPredictions, e: EngineEntry, case: str, engine: str, at: str,
-                    eq5_max: Tolerance) -> None:
+def liftoff_answers(pred: RampPredictions, e: EngineEntry, case: str, engine: str, at: str,
+                    eq5_max: Tolerance) -> Answers:
     """Eq. (5) and 5-ext on the inner wheel's trusted load; eqs. (13) and 13-ext against a real
     lift-off and the extrapolated one, preempted where the robot slid first."""
     o, inner, tols = e.obs, e.inner, e.tolerances
+    answers: Answers = {}
     for eqn, err in (("5", inner.inner_N_err_eq5_over_Ns), ("5-ext", inner.inner_N_err_ext_over_Ns)):
         if err is not None:
-            add(answers, eqn, "inner_N_max_over_Ns", case, LOAD_UNIT, engine,
+            _add(answers, eqn, "inner_N_max_over_Ns", case, LOAD_UNIT, engine,
                 judged(err, eq5_max.value, tolerance_name=f"eq5_max_{engine}"))
     slide = o.sliding_onset_VOmega if o.slid_first else None
     for metric, obs, tol, tol_key in (
@@ -322,4 +337,5 @@ def liftoff_answers(answers: Answers, pred: RampPredictions, e: EngineEntry, cas
             else:
                 ans = EngineAnswer("censored", detail=f"the ramp ended at V|Omega| = {o.observed_until_VOmega:.4g} "
                                    "m/s^2 without a lift-off or a sliding onset")
-            add(answers, eqn, metric, case, ONSET_UNIT, engine, ans)
+            _add(answers, eqn, metric, case, ONSET_UNIT, engine, ans)
+    return answers

@@ -89,8 +89,7 @@ def _entry(**kw):
 
 
 def _answers(row, entry):
-    answers = {}
-    verdicts.sliding_answers(answers, row, entry, "case", "mujoco", "here")
+    answers = verdicts.sliding_answers(row, entry, "case", "mujoco", "here")
     return {c: a["mujoco"] for (c, *_), a in answers.items()}
 
 
@@ -121,8 +120,7 @@ def test_eq13_is_preempted_where_the_robot_slid_first():
     row = _row()
     e = _entry(sliding_onset_VOmega=3.0, sliding_onset_kind="longitudinal", sliding_onset_criterion="traction",
                liftoff_extrapolated_VOmega=3.55, liftoff_fit_spread=0.0, liftoff_margin_spread=0.0)
-    answers = {}
-    verdicts.liftoff_answers(answers, row, e, "case", "mujoco", "here", combine([], LOAD_UNIT))
+    answers = verdicts.liftoff_answers(row, e, "case", "mujoco", "here", combine([], LOAD_UNIT))
     got = {(c, m): a["mujoco"] for (c, m, *_), a in answers.items()}
     for key in (("13", "onset_ratio"), ("13", "onset_ratio_extrapolated"), ("13-ext", "onset_ratio")):
         assert got[key].status == "preempted"
@@ -133,7 +131,6 @@ def test_eq13_is_judged_where_a_wheel_really_lifted_first():
     row = _row()
     e = _entry(sliding_onset_kind="liftoff", liftoff_VOmega=3.58, liftoff_wheel=2, liftoff_detected_VOmega=3.58,
                liftoff_detected_sustain_spread=0.001)
-    answers = {}
-    verdicts.liftoff_answers(answers, row, e, "case", "mujoco", "here", combine([], LOAD_UNIT))
+    answers = verdicts.liftoff_answers(row, e, "case", "mujoco", "here", combine([], LOAD_UNIT))
     got = answers[("13", "onset_ratio", "case", ONSET_UNIT)]["mujoco"]
     assert got.status == "holds" and got.value == pytest.approx(3.6 / 3.58) and got.tolerance == pytest.approx(0.006)
