@@ -295,6 +295,7 @@ def test_readme_block_is_generated(outcome_study, tmp_path):
     assert "\nold\n" not in text and "rest" in text and "| 5-ext |" in text
     assert "| criterion | question | unit | outcome | cases |" in text and "confirmed" not in text
     assert "🟠 **engines disagree**" in text and "🟢 holds" in text and OUTCOME_KEY in text
+    assert f", {summary['wall_s']:.0f} s wall time)" in text  # the study's own time, not a typed one
     assert (tmp_path / "docs" / "figures" / "fig6_boundaries.png").exists()
 
 
