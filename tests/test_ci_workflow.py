@@ -38,7 +38,7 @@ def test_the_workflow_is_complete():
     cache = next(s for s in job["steps"] if s.get("uses", "").startswith("actions/cache"))
     assert {".venv", job["env"]["NUMBA_CACHE_DIR"]} <= set(cache["with"]["path"].split())
     upload = next(s for s in job["steps"] if s.get("uses", "").startswith("actions/upload-artifact"))
-    assert {"runs/ci/report.html", "runs/ci/recordings/", "runs/ci/junit.xml"} <= set(upload["with"]["path"].split())
+    assert {"runs/ci/report.html", "runs/ci/recordings/", "runs/ci-junit.xml"} <= set(upload["with"]["path"].split())
 
 
 @pytest.mark.slow
@@ -61,7 +61,7 @@ def test_the_workflows_commands_pass(tmp_path):
         done = subprocess.run(step["run"], shell=True, cwd=work, env=env, capture_output=True, text=True,
                               timeout=STEP_TIMEOUT_S)
         assert done.returncode == 0, (step["name"], done.stderr[-2000:])
-    for path in ("runs/ci/report.html", "runs/ci/recordings", "runs/ci/junit.xml"):
+    for path in ("runs/ci/report.html", "runs/ci/recordings", "runs/ci-junit.xml"):
         assert (work / path).exists(), path
-    root = ET.parse(work / "runs/ci/junit.xml").getroot()
+    root = ET.parse(work / "runs/ci-junit.xml").getroot()
     assert root.findall(".//testcase") and not root.findall(".//failure")

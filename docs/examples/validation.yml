@@ -30,7 +30,7 @@ jobs:
       - name: Quick study on our robot
         run: .venv/bin/diffdrive study --quick --params robots/our_robot.toml --out runs/ci
       - name: Gate against the committed baseline
-        run: .venv/bin/diffdrive check runs/ci --baseline baseline/study --junit runs/ci/junit.xml
+        run: .venv/bin/diffdrive check runs/ci --baseline baseline/study --junit runs/ci-junit.xml
       - name: Upload the report, the recordings and the JUnit file
         if: always()
         uses: actions/upload-artifact@v4
@@ -41,4 +41,4 @@ jobs:
             runs/ci/report.md
             runs/ci/figures/
             runs/ci/recordings/
-            runs/ci/junit.xml
+            runs/ci-junit.xml
