@@ -21,9 +21,10 @@ import math
 import numpy as np
 import pytest
 
-from analytic import dynamics, reference
+from analytic import dynamics, linear, reference
 from analytic import equations as eq
 from robot.params import Params
+from robot.path import s_curve
 from robot.scenarios import get
 
 # relative: the code evaluates the same closed form as the hand arithmetic, in a different order;
@@ -171,6 +172,15 @@ def test_eq13_liftoff_boundary_h_equals_r(p):
     assert eq.liftoff_lhs_eq13(p, 1.0, 1.0) == pytest.approx(1.190625, rel=ROUNDING_TOL)
 
 
+def test_eq8_eq13_crossover_height(p):
+    # lift-off comes first when g a1 l / ((a + a1) h) < f g a1 / (a + a1), i.e. h > l / f
+    #   = 0.2 / 0.7 = 0.2857142857 m; at that h both boundaries are 4.291875 m/s^2
+    assert p.l / p.f == pytest.approx(0.2857142857142857, rel=ROUNDING_TOL)
+    at = p.replace(h=0.2857142857142857)
+    assert eq.liftoff_boundary_VOmega_eq13(at) == pytest.approx(4.291875, rel=ROUNDING_TOL)
+    assert eq.slip_boundary_VOmega_eq8(at) == pytest.approx(4.291875, rel=ROUNDING_TOL)
+
+
 # ----------------------------------------------------------------------- the straight run (eq. 3)
 # Straight run from rest, U1 = U2 = U0 = 3.2 V. By symmetry i1 = i2 = i, Omega = 0, N1 = N2 = Ns,
 # both wheels rolling forward: Mfr_k = -delta Ns. Eq. (3) becomes
@@ -259,3 +269,37 @@ def test_straight_run_closed_form_with_inductance(straight_run):
     assert len(breakaway) == 2  # both wheels, at rest -> rolling forward, at the same instant
     assert breakaway == pytest.approx([1.9137103757975468e-05] * 2, abs=EVENT_TOL)
     assert 2e-4 * math.log(3.2 / 2.90799921875) == pytest.approx(1.9137103757975468e-05, rel=ROUNDING_TOL)
+
+
+# ------------------------------------------------- the line-following design (docs/path_sensor_controller.md)
+def test_s_curve_last_piece_height():
+    # the S-curve's two 35 deg arcs of radius 6 m from y = 1 m: y = 1 + 2 * 6 (1 - cos 35 deg)
+    #   cos 35 deg = 0.8191520443, 1 - cos = 0.1808479557, * 12 = 2.1701754685, y = 3.1701754685 m
+    x, y = s_curve().sample()[-1]
+    assert x == pytest.approx(19.0, rel=ROUNDING_TOL)
+    assert y == pytest.approx(3.1701754685, rel=1e-10)  # the hand value's ten digits
+
+
+def test_linear_loop_back_emf_damping_and_circuit_pole(p):
+    # back-EMF yaw damping 2 (n c l / r)^2 / R = 2 * (0.05 * 0.2 / 0.075)^2 / 1 = 2 * (2/15)^2 = 8/225
+    #   = 0.0355556 N m s: D' - D of d_crit = J_e V / D' (any V; here 1 m/s)
+    Je = p.J + p.delta * p.M * p.h * p.a / p.r
+    D_total = Je * 1.0 / linear.critical_sensor_distance(p, 1.0)
+    assert D_total - linear.yaw_damping(p, 1.0) == pytest.approx(8 / 225, rel=ROUNDING_TOL)
+    # the circuit pole R / L = 1 / 0.0002 = 5000 1/s: the i_d row's own coefficient
+    assert linear.closed_loop_matrix(p, 1.0)[3, 3] == pytest.approx(-5000.0, rel=ROUNDING_TOL)
+
+
+def test_linear_loop_steady_arc_with_k_per_metre(p):
+    # V = 3 m/s on a 6 m arc: Omega = 0.5 rad/s; as printed D = m1 a V + delta M h V / r
+    #   = 4.15 * 0.15 * 3 + 0.00075 * 6.35 * 0.075 * 3 / 0.075 = 1.8675 + 0.0142875 = 1.8817875 N m s
+    # (n c l / r) i_d = D Omega: i_d = 1.8817875 * 0.5 / (2/15) = 0.94089375 * 7.5 = 7.056703125 A
+    # Delta = (R i_d + 2 (n c / r) l Omega) / (2 k_SI), k_SI = 1.9 V/m (k per metre)
+    #   = (7.056703125 + 2 * (2/3) * 0.2 * 0.5) / 3.8 = 7.190036458 / 3.8 = 1.892114857 m
+    q = p.replace(delta_unit=1.0)
+    V, Omega = 3.0, 3.0 / 6.0
+    i_d = linear.yaw_damping(q, V) * Omega / (q.n * q.c * q.l / q.r)
+    assert i_d == pytest.approx(7.056703125, rel=ROUNDING_TOL)
+    Delta = (q.R * i_d + 2 * (q.n * q.c / q.r) * q.l * Omega) / (2 * q.k_SI)
+    assert q.k_SI == pytest.approx(1.9, rel=ROUNDING_TOL)
+    assert Delta == pytest.approx(1.8921148574561404, rel=ROUNDING_TOL)
