@@ -1,4 +1,5 @@
-"""The equations against numbers worked out by hand from the paper's parameters.
+"""The equations, and every value a doc derives from the paper's parameters (docs/model.md,
+docs/path_sensor_controller.md, docs/envelope.md), against numbers worked out by hand.
 
 The other equation tests compare the code with itself (two forms of one formula); these compare it
 with literals whose arithmetic is written out beside them, so a reader can redo each one on paper.
@@ -23,6 +24,7 @@ import pytest
 
 from analytic import dynamics, linear, reference
 from analytic import equations as eq
+from compare import envelope
 from robot.params import Params
 from robot.path import s_curve
 from robot.scenarios import get
@@ -303,3 +305,14 @@ def test_linear_loop_steady_arc_with_k_per_metre(p):
     Delta = (q.R * i_d + 2 * (q.n * q.c / q.r) * q.l * Omega) / (2 * q.k_SI)
     assert q.k_SI == pytest.approx(1.9, rel=ROUNDING_TOL)
     assert Delta == pytest.approx(1.8921148574561404, rel=ROUNDING_TOL)
+
+
+# ----------------------------------------------------------------- the envelope (docs/envelope.md)
+def test_envelope_default_radii_of_the_paper_robot(p):
+    # engine radii 1.25 l, 2.5 l, 5 l, 25 l with l = 0.2 m: 0.25, 0.5, 1, 5 m
+    assert envelope.default_engine_radii(p) == pytest.approx([0.25, 0.5, 1.0, 5.0], rel=ROUNDING_TOL)
+    # the log-spaced radii run from 1.01 l = 0.202 m to 1000 l = 200 m; the inner wheel at 1.01 l
+    # rolls at (R - l) / R = 0.01 / 1.01 = 0.0099 of V (the doc's "1 % of V")
+    radii = envelope.default_radii(p)
+    assert (min(radii), max(r for r in radii if math.isfinite(r))) == pytest.approx((0.202, 200.0), rel=ROUNDING_TOL)
+    assert (min(radii) - p.l) / min(radii) == pytest.approx(0.0099009900990099, rel=1e-9)
