@@ -65,7 +65,11 @@ def stability_table(p: Params, speeds) -> list[dict]:
     return rows
 
 
-def _markdown(p: Params) -> str:
+def markdown(p: Params) -> str:
+    """The loop's stability tables as Markdown (docs/path_sensor_controller.md's generated block,
+    `python -m compare.controller_doc`): per reading of eq. (3) the slowest mode, the least damping
+    ratio and the critical sensor distance over the run's speeds; then the worst case over the
+    speeds for each sensor distance and unit of k."""
     speeds = (0.5, 1.0, 2.0, 3.0, 4.0, 4.5)
     lines = []
     for gyro in ("as_printed", "consistent"):
@@ -88,6 +92,3 @@ def _markdown(p: Params) -> str:
             lines.append(f"| {d:.1f} | {name} | {worst[0]:+.3f} | {worst[1]:+.3f} |")
     return "\n".join(lines)
 
-
-if __name__ == "__main__":
-    print(_markdown(Params()))

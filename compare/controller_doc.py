@@ -95,7 +95,7 @@ def s_curve_block(rows: list[SCurveRow]) -> str:
 
 def linear_block(p: Params) -> str:
     """The linearised loop's tables (`analytic.linear`)."""
-    return linear._markdown(p).strip("\n")
+    return linear.markdown(p).strip("\n")
 
 
 def fill(text: str, name: str, block: str) -> str:
