@@ -222,6 +222,16 @@ def test_document_is_made_from_the_result(tmp_path):
     assert doc.main([str(src), "--out", str(tmp_path / "other.md")]) == 2 and not (tmp_path / "other.md").exists()
 
 
+def test_failed_points_show_and_leave_no_value():
+    """A sweep or map whose points failed has no speed-up (n/a) and says how many failed where."""
+    e = entry("map_jobs2_vs_jobs1", None, "ratio of points/min", 1.7, "higher",
+              {"points": 6, "points_per_min_jobs1": 100.0, "points_per_min_jobs2": 180.0, "points_per_min_dask2": 150.0,
+               "failed_points": {"jobs1": 6, "jobs2": 0, "dask2": 6},
+               "workload_parallel_ceiling": {"ceiling_speedup": 1.8}}, "m")
+    row = render.format_table([e]).splitlines()[-1]
+    assert e["met"] is None and " n/a " in row and "FAILED points: 6 at jobs1, 6 at dask2" in row
+
+
 def test_document_of_an_older_result_leaves_the_costs_out():
     """A result whose sweep points do not say what they ran renders without guessing their kinds."""
     result = _made_up_result()

@@ -124,8 +124,9 @@ def bench_jobs(quick_sizes: bool = True, repeats: int = 3, progress=None) -> dic
             progress(len(pairs), repeats)
     med = sorted(pairs, key=lambda q: q["speedup"])[len(pairs) // 2]  # the median pair
     point_walls = [q["wall_s"] for q in per_point[2]]
-    return entry(
-        "study_jobs2_vs_jobs1", med["speedup"], "speed-up", TARGETS["study_jobs2_vs_jobs1"], "higher",
+    return entry(  # failing points make no speed-up of the sweep: no value then
+        "study_jobs2_vs_jobs1", None if any(failed.values()) else med["speedup"], "speed-up",
+        TARGETS["study_jobs2_vs_jobs1"], "higher",
         {"jobs1_wall_s": med["jobs1_wall_s"], "jobs2_wall_s": med["jobs2_wall_s"], "points": len(points),
          "repeats": pairs, "failed_points": failed, "longest_point_s": max(point_walls),
          "sum_of_point_walls_s": sum(point_walls), "cpus": os.cpu_count(),

@@ -50,13 +50,19 @@ def _source(e: dict) -> str:
             f"{TARGETS['study_peak_rss_mb']:.0f} MB: {'met' if e['memory_met'] else 'NOT met'})")
 
 
+def _failures(e: dict) -> str:
+    """"; FAILED points: ..." when an entry's runs had failing points (its value is then n/a)."""
+    failed = {k: v for k, v in e["figures"].get("failed_points", {}).items() if v}
+    return "" if not failed else "; FAILED points: " + ", ".join(f"{v} at {k}" for k, v in failed.items())
+
+
 def format_table(entries: list[dict]) -> str:
     """One row per entry: value, target, met, and the figures it comes from."""
     rows = [("benchmark", "value", "target", "met", "from")]
     for e in entries:
         value = _fmt(e["value"], "x" if e["unit"] != "s" else " s")
         met = "n/a" if e["met"] is None else ("yes" if e["met"] else "NO")
-        rows.append((e["name"], value, f"{e['target_kind']} {e['target']:g}", met, _source(e)))
+        rows.append((e["name"], value, f"{e['target_kind']} {e['target']:g}", met, _source(e) + _failures(e)))
     widths = [max(len(r[i]) for r in rows) for i in range(4)]
     lines = ["  ".join(r[i].ljust(widths[i]) for i in range(4)) + "  " + r[4] for r in rows]
     lines.insert(1, "-" * (sum(widths) + 8 + max(len(r[4]) for r in rows)))

@@ -61,7 +61,7 @@ def bench_map(progress=None) -> dict:
     from compare.validity_map import run_map
     from diffdrive.bench.parallel import workload_ceiling
 
-    walls = {}
+    walls, failed = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         grid = Path(tmp) / "grid.toml"
         grid.write_text(MAP_GRID)
@@ -77,15 +77,18 @@ def bench_map(progress=None) -> dict:
             else:
                 table = run_map(Path(tmp) / label, grid, **kw)
                 walls[label] = time.perf_counter() - t0
+            failed[label] = int(table["error"].notna().sum())
             if progress is not None:
                 progress(k, 3)
     n = len(table)
     per_min = {k: 60.0 * n / w for k, w in walls.items()}
     ceiling = workload_ceiling(2)
-    return entry("map_jobs2_vs_jobs1", per_min["jobs2"] / per_min["jobs1"], "ratio of points/min",
+    ok = not any(failed.values())  # the throughput of failing points is not the map's: no value then
+    return entry("map_jobs2_vs_jobs1", per_min["jobs2"] / per_min["jobs1"] if ok else None, "ratio of points/min",
                  TARGETS["study_jobs2_vs_jobs1"], "higher",
                  {"points": n, **{f"points_per_min_{k}": v for k, v in per_min.items()},
-                  **{f"wall_s_{k}": v for k, v in walls.items()}, "workload_parallel_ceiling": ceiling},
+                  **{f"wall_s_{k}": v for k, v in walls.items()}, "failed_points": failed,
+                  "workload_parallel_ceiling": ceiling},
                  f"diffdrive map on a {n}-point grid (compare.validity_map.run_map, fresh folders): points per minute "
                  "at --jobs 1, --jobs 2 and through a 2-worker Dask LocalCluster (its start-up excluded); beside it "
                  "the 2-process ceiling of the study's kind of work (diffdrive.bench.parallel.workload_ceiling)")
