@@ -234,7 +234,7 @@ def check_output_folder(path: str, kind: str, option: str = "--out") -> list[str
     return check_output_dir(target, kind)
 
 
-MAP_ENTRIES = ("points", "table")  # what a map folder holds (compare.map_grid.Store, compare.validity_map)
+MAP_ENTRIES = ("points", "table")  # what a map folder holds (compare.store.Store, compare.validity_map)
 
 
 def _check_map_target(target: Path, option: str) -> None:

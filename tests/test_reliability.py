@@ -217,11 +217,11 @@ def test_grid_size_is_counted_not_expanded_and_bounded(tmp_path):
     with pytest.raises(UserError, match="64,020 points .32,016 MuJoCo, 32,004 Drake."):
         map_grid.load_grid(drake_all)
     for subset in map_grid.DRAKE_SUBSETS:
-        grid = {"axes": {"radius": [1.0, 2.0, 1.0], "h": [0.1, 0.3, 0.1], "f": [0.5, 0.7], "m1": [3.0, 4.0, 5.0]},
-                "params": {}, "drake": subset}
+        grid = map_grid.Grid({"radius": (1.0, 2.0, 1.0), "h": (0.1, 0.3, 0.1), "f": (0.5, 0.7), "m1": (3.0, 4.0, 5.0)},
+                             {}, subset)
         pts = map_grid.points(grid)
         n = map_grid.count(grid)
-        assert n == {e: sum(p["engine"].startswith(e) for p in pts) for e in ("mujoco", "drake")}, subset
+        assert n == {e: sum(p.engine.startswith(e) for p in pts) for e in ("mujoco", "drake")}, subset
 
 
 def test_a_large_grid_is_warned_about_with_an_estimate(tmp_path, monkeypatch, capsys):

@@ -155,7 +155,7 @@ def test_sliding_onset_at_the_determinate_limit(study, engine, h, binding, crite
     e = b["engines"][engine]
     ratio = b["limit_VOmega"] / e["sliding_onset_VOmega"]
     assert ratio == pytest.approx(1.0, abs=ONSET_AT_LIMIT_MAX), (b, e)
-    if "onset_tolerance" in e:
+    if e.get("onset_tolerance") is not None:  # a verdict engine's (drake-sap is shown, not judged)
         assert 0 < e["onset_tolerance"]["value"] < 0.05 and abs(ratio - 1) <= e["onset_tolerance"]["value"], e
     assert b["limit_binding"] == binding and e["sliding_onset_criterion"] == criterion, e
     assert e["sliding_mode"] == mode and e["sliding_onset_wheel"] == 2 and e["sliding_onset_confirmed"], e

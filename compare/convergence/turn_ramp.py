@@ -18,7 +18,7 @@ RADIUS = 1.0  # m
 def turn_ramp(p: Params | None = None) -> tuple[Params, Ramp, Scenario]:
     """The parameters (`p` with PARAMS), the ramp and its open-loop scenario."""
     q = (p or Params()).replace(**PARAMS)
-    rp = ramp_for(q, RADIUS)[0]
+    rp = ramp_for(q, RADIUS).ramp
     return q, rp, ramp_scenario(q, rp)
 
 
