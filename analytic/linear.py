@@ -67,7 +67,7 @@ def stability_table(p: Params, speeds) -> list[dict]:
 
 def markdown(p: Params) -> str:
     """The loop's stability tables as Markdown (docs/path_sensor_controller.md's generated block,
-    `python -m compare.controller_doc`): per reading of eq. (3) the slowest mode, the least damping
+    `python -m compare.convergence --only controller`): per reading of eq. (3) the slowest mode, the least damping
     ratio and the critical sensor distance over the run's speeds; then the worst case over the
     speeds for each sensor distance and unit of k."""
     speeds = (0.5, 1.0, 2.0, 3.0, 4.0, 4.5)

@@ -1,4 +1,4 @@
-"""The generator of docs/path_sensor_controller.md's blocks (`compare.controller_doc`), on
+"""The generator of docs/path_sensor_controller.md's blocks (`compare.convergence.controller_study`), on
 constructed inputs: the blocks' form and the markers, never the measured numbers themselves."""
 
 from pathlib import Path
@@ -6,7 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare import controller_doc as cd
+from compare.convergence import controller_study as cd
+from compare.convergence.__main__ import main
 from robot.errors import UserError
 from robot.params import Params
 from robot.results import Event, RunResult
@@ -63,11 +64,11 @@ def test_fill_replaces_only_between_the_markers():
 
 def test_missing_markers_fail_before_any_run(tmp_path, capsys):
     (tmp_path / cd.DOC_NAME).write_text("a document without its blocks\n")
-    assert cd.main(["--out", str(tmp_path)]) == 2
+    assert main(["--only", "controller", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "linear:begin" in err
     assert (tmp_path / cd.DOC_NAME).read_text() == "a document without its blocks\n"
-    assert cd.main(["--out", str(tmp_path / "missing")]) == 2
+    assert main(["--only", "controller", "--out", str(tmp_path / "missing")]) == 2
 
 
 def test_the_document_has_both_blocks():

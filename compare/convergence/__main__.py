@@ -1,5 +1,6 @@
-"""``python -m compare.convergence [--out DIR] [--only mujoco|drake]``: run the engines' convergence
-measurements and write their documents (`compare.convergence.write`)."""
+"""``python -m compare.convergence [--out DIR] [--only mujoco|drake|controller]``: run the engines'
+convergence measurements and the closed loop's, and write their documents
+(`compare.convergence.write`)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ DOCS = Path(__file__).resolve().parents[2] / "docs"
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m compare.convergence", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(DOCS), help="folder of the documents (default: the repository's docs/)")
-    ap.add_argument("--only", choices=STUDIES, action="append", help="only this engine's measurements (repeatable)")
+    ap.add_argument("--only", choices=STUDIES, action="append", help="only these measurements (repeatable)")
     args = ap.parse_args(argv)
     try:
         write(args.out, tuple(args.only or STUDIES))

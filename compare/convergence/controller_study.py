@@ -1,5 +1,5 @@
-"""``python -m compare.controller_doc [--out DIR]``: the generated blocks of
-``docs/path_sensor_controller.md``, computed from the code, never typed.
+"""The generated blocks of ``docs/path_sensor_controller.md``, computed from the code, never typed
+(``python -m compare.convergence --only controller --out docs/``, or `write`).
 
 Two blocks, each between its markers in the document (everything outside them is left alone):
 
@@ -10,13 +10,13 @@ Two blocks, each between its markers in the document (everything outside them is
   eq. (3): time to the stop line, abs(Delta), N1's range, eq. (8)'s margin, U1, and which of
   `line_lost`, `liftoff`, `slip_onset` it recorded.
 
-A document without a block's markers is an error (one line, exit status 2): nothing is written.
+A document without a block's markers is an error (a UserError before anything runs): nothing is
+written.
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -133,19 +133,7 @@ def write_document(out_dir: Path, p: Params | None = None) -> Path:
     return doc
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m compare.controller_doc", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs"),
-                    help=f"the folder holding {DOC_NAME} (default: the repository's docs/)")
-    args = ap.parse_args(argv)
-    try:
-        doc = write_document(Path(args.out))
-    except UserError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(f"written {doc}")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+def write(out_dir: str | Path, log: Callable[[str], None] = print) -> Path:
+    """`write_document` for the paper's robot (`compare.convergence.write`'s study ``controller``)."""
+    log("  the linearised loop's tables and the s-curve in both readings of eq. (3)")
+    return write_document(Path(out_dir))
