@@ -52,6 +52,7 @@ def straight_exact(p, U, t):
     return np.array(out).T
 
 
+@pytest.mark.slow  # over a second (the fast subset stays under a minute)
 def test_straight_closed_form_reference(paper):
     r = simulate(paper, get("straight"))
     V, i = straight_exact(paper, paper.U0, r.t)
@@ -118,6 +119,7 @@ def test_batched_agrees_with_reference_on_s_curve(s_curve_reference, paper):
         assert np.max(np.abs(it[col][late] - ref(col))) < tol, col
 
 
+@pytest.mark.slow  # over half a second (the fast subset stays under a minute)
 @pytest.mark.parametrize("gyro", ["as_printed", "consistent"])
 def test_power_balance(paper, gyro):
     """Electrical energy in = Joule loss + rolling-friction work + change of kinetic and magnetic energy."""
@@ -149,6 +151,7 @@ def test_mirror_symmetry(s_curve_reference, paper):
     np.testing.assert_allclose(np.interp(r.t, m.t, m["N2_N"]), r["N1_N"], atol=1e-5)
 
 
+@pytest.mark.slow  # over half a second (the fast subset stays under a minute)
 def test_reversing_wheel_switches_mode(paper):
     """A wheel driven backwards after a forward start passes through zero speed: a located event."""
     sc = Scenario("reverse", get("straight").path, 3.0,

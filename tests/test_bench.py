@@ -33,6 +33,7 @@ PATHS = [s_curve(), s_curve().mirrored(), Path.from_pieces((0.0, 0.0, 0.0), [("a
          Path.from_points(s_curve().sample(0.5))]
 
 
+@pytest.mark.slow  # over half a second (the fast subset stays under a minute)
 @pytest.mark.parametrize("path", PATHS, ids=["s", "mirrored", "arc", "polyline"])
 def test_scalar_sensor_equals_vectorised(paper, path):
     x, y, psi, last = _poses(3000)

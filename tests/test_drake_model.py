@@ -198,6 +198,7 @@ def test_currents_column(p):
 
 
 # ---- rolling resistance ----------------------------------------------------------------------------
+@pytest.mark.slow  # over half a second (the fast subset stays under a minute)
 def test_coasting_deceleration_and_floor_reaction(p):
     """Motors open (R -> 1e6 Ohm: no torque, no back-EMF braking), coasting from 1 m/s: m Vdot =
     -(delta / r)(N1 + N2), and the loads are MuJoCo's (whose rolling couple also reacts on the floor)."""
@@ -329,6 +330,7 @@ def _steering(p, t):
     return (p.U0, p.U0) if t < 0.1 else (p.U0 + 1.5, p.U0 - 1.0)  # a voltage step and a turn
 
 
+@pytest.mark.slow  # over half a second (the fast subset stays under a minute)
 @pytest.mark.parametrize("case", ["straight", "steering", "unsettled", "log every 7"])
 def test_ticker_matches_the_general_path_bitwise(p, case):
     """The monitor-driven ticks (inputs written in place, contact results read by position, one

@@ -167,6 +167,7 @@ def test_bad_executor_arguments():
         run_points(_maybe_fail, [{"x": 1}], executor="dask")
 
 
+@pytest.mark.slow  # over half a second (the fast subset stays under a minute)
 def test_dask_takes_the_costliest_points_first(cluster):
     points = [{"x": i, "cost": c} for i, c in enumerate([1.0, 3.0, 2.0, 4.0])]
     out = run_points(_started_at, points, label="t", executor="dask", scheduler=cluster, cost=lambda pt: pt["cost"])

@@ -237,6 +237,7 @@ def test_report_on_an_incomplete_study_is_refused(study, capsys):
 
 
 # ---- every output path is checked before any work ---------------------------------------------------
+@pytest.mark.slow  # over a second (the fast subset stays under a minute)
 def test_study_out_an_existing_file_fails_at_once(tmp_path):
     f = tmp_path / "file"
     f.write_text("x")

@@ -285,6 +285,7 @@ def test_record_study(small_study, runs):
     assert "/eq5_on_mujoco_state/N1_eq5" in steer.entities
 
 
+@pytest.mark.slow  # over half a second (the fast subset stays under a minute)
 def test_boundary_map(small_study, runs):
     record_study(small_study)
     r = Rrd(small_study / "recordings" / "boundary-map.rrd")
@@ -341,6 +342,7 @@ def test_boundary_map(small_study, runs):
     assert "#### h0.075 f0.7 R1 mujoco" in onsets_doc and "V abs(Omega) = 0.1 m/s^2" in onsets_doc
 
 
+@pytest.mark.slow  # over half a second (the fast subset stays under a minute)
 def test_deterministic(runs, tmp_path):
     res = runs["static"]
     a, b = (Rrd(record_runs(res, tmp_path / f"{k}.rrd", path=get("static").path)) for k in "ab")
@@ -487,6 +489,7 @@ def test_derived_events_of_an_analytic_run():
     assert recording_events.derived_events(done) == []
 
 
+@pytest.mark.slow  # over half a second (the fast subset stays under a minute)
 def test_recording_ids_follow_the_content(runs, tmp_path):
     """The same runs give the same id; other runs of the same scenario another (two studies' recordings
     of one scenario would otherwise merge into one recording in the viewer)."""

@@ -114,6 +114,7 @@ def test_an_unreachable_scheduler_leaves_no_map_folder(tmp_path, capsys):
     assert not out.exists()
 
 
+@pytest.mark.slow  # over a second (the fast subset stays under a minute)
 @pytest.mark.parametrize(("address", "words"), [
     ("localhost", ("needs HOST:PORT",)),
     ("tcp://127.0.0.1", ("needs HOST:PORT",)),
