@@ -174,15 +174,16 @@ def merge(evaluations: Sequence[RampEvaluation]) -> list[RampRow]:
     """Join the evaluations of the same ramp (one per engine) into one row each, in the order of
     their first appearance; each entry names the file its series is written to
     (``ramps/rampNN_<engine>.parquet``)."""
-    keys = list(dict.fromkeys(ev.point.key for ev in evaluations))
-    engines: dict[tuple, dict[str, EngineEntry]] = {k: {} for k in keys}
     first: dict[tuple, RampEvaluation] = {}
     for ev in evaluations:
-        i = keys.index(ev.point.key)
         first.setdefault(ev.point.key, ev)
-        engines[ev.point.key][ev.point.engine] = ev.entry.replace(series_file=series_file(i, ev.point.engine))
-    return [RampRow(first[k].point.family, ramp_label(first[k].point.family, first[k].pred), first[k].pred,
-                    engines[k], k) for k in keys]
+    index = {k: i for i, k in enumerate(first)}
+    engines: dict[tuple, dict[str, EngineEntry]] = {k: {} for k in first}
+    for ev in evaluations:
+        k = ev.point.key
+        engines[k][ev.point.engine] = ev.entry.replace(series_file=series_file(index[k], ev.point.engine))
+    return [RampRow(ev.point.family, ramp_label(ev.point.family, ev.pred), ev.pred, engines[k], k)
+            for k, ev in first.items()]
 
 
 def series_file(index: int, engine: str) -> str:

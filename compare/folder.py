@@ -25,7 +25,7 @@ def write_study(out_dir: Path, summary: StudySummary, by: Mapping[tuple[str, str
     """Write the study folder (docs/schema.md) all or nothing: the runs `by`, the reference paths, the
     eq. (5)-on-state series, the tables, the ramps' series (`evaluations`: the rows' own) and
     summary.json, its ``wall_s`` (returned) last."""
-    keys = [r.key for r in summary.boundaries]
+    row_of = {r.key: (i, r) for i, r in enumerate(summary.boundaries)}
     content = summary.to_dict()
     with atomic_dir(out_dir, "study") as tmp:
         for (scenario, model), res in by.items():
@@ -36,7 +36,7 @@ def write_study(out_dir: Path, summary: StudySummary, by: Mapping[tuple[str, str
                 tmp / "runs" / scenario / "reference_path.parquet", index=False)
         for (scenario, engine), series in summary.checks.eq5_series.items():
             series.to_parquet(tmp / "runs" / scenario / f"eq5_on_{engine}_state.parquet", index=False)
-        onsets = [ev.onsets.assign(ramp=keys.index(ev.point.key), engine=ev.point.engine) for ev in evaluations]
+        onsets = [ev.onsets.assign(ramp=row_of[ev.point.key][0], engine=ev.point.engine) for ev in evaluations]
         tables = {"verdicts": table(summary.verdicts), "eq5": table(summary.checks.eq5_rows),
                   "gyroscopic": table(summary.checks.gyroscopic), "delta_sweep": table(summary.delta_sweep),
                   "boundaries": flat_boundaries(summary.boundaries),
@@ -50,7 +50,7 @@ def write_study(out_dir: Path, summary: StudySummary, by: Mapping[tuple[str, str
             df.to_parquet(tmp / "tables" / f"{name}.parquet", index=False)
         (tmp / "ramps").mkdir()
         for ev in evaluations:
-            row = summary.boundaries[keys.index(ev.point.key)]
+            row = row_of[ev.point.key][1]
             ev.series.to_parquet(tmp / row.engines[ev.point.engine].series_file, index=False)
         content["wall_s"] = time.perf_counter() - t_start
         write_summary(tmp, content, "study")

@@ -34,7 +34,7 @@ from compare.costs import point_cost
 from compare.curves import extended_curves
 from compare.delta_sweep import DeltaRow
 from compare.errata import errata
-from compare.executor import Outcome, run_points
+from compare.executor import run_points
 from compare.folder import write_study
 from compare.points import DeltaPoint, RampPoint, RunPoint
 from compare.resolution import Tolerance
@@ -94,11 +94,13 @@ def run_study(out_dir: Path, quick: bool = False, jobs: int = 1, command: str = 
         raise UserError("the analytic s-curve run failed; nothing to calibrate the delta sweep against")
     T_target = metrics.traversal_time(ref, ref["x_m"][-1])
     sweeps = run_points(work, sweep_points(p, quick, T_target), jobs, "sweeps", _describe, cost=point_cost, **pool)
-    summary = _summarise(p, robot, mode, by, sweeps, tuple(Failure(o.point, o.error) for o in runs + sweeps
-                                                           if not o.ok), command)
+    done = [o.value for o in sweeps if o.ok]
+    ramps = [v for v in done if isinstance(v, RampEvaluation) and v.point.variant is None]
+    variant_runs = [v for v in done if isinstance(v, RampEvaluation) and v.point.variant is not None]
+    summary = _summarise(p, robot, mode, by, [v for v in done if isinstance(v, DeltaRow)], ramps, variant_runs,
+                         tuple(Failure(o.point, o.error) for o in runs + sweeps if not o.ok), command)
     written = {k: v for k, v in by.items() if k[1] not in variants.CONTACT}  # variants: measured only
-    wall_s = write_study(out_dir, summary, written, [o.value for o in sweeps if o.ok and isinstance(o.point, RampPoint)
-                                                     and o.point.variant is None], t_start)
+    wall_s = write_study(out_dir, summary, written, ramps, t_start)
     told = ", ".join(f"{n} {o}" for o, n in outcomes.counts(summary.questions).items() if n)
     print(f"study written to {out_dir}: {len(summary.questions)} questions ({told}), {len(summary.failures)} failed "
           f"point(s), {wall_s:.0f} s", file=sys.stderr)
@@ -115,21 +117,21 @@ def sweep_points(p: Params, quick: bool, T_target: float) -> list[DeltaPoint | R
     return deltas + boundaries.points(quick, p)
 
 
-def _summarise(p: Params, robot: robot_study.RobotEntry, mode: str, by: Runs, sweeps: Sequence[Outcome],
-               failures: tuple[Failure, ...], command: str) -> StudySummary:
-    """What the study found, from the stages' results (`StudySummary`)."""
-    done = [o.value for o in sweeps if o.ok]
-    evaluations = [v for v in done if isinstance(v, RampEvaluation)]
-    rows = boundaries.merge([v for v in evaluations if v.point.variant is None])
-    tolerances = measured_tolerances(p, by, rows, [v for v in evaluations if v.point.variant is not None])
+def _summarise(p: Params, robot: robot_study.RobotEntry, mode: str, by: Runs, deltas: Sequence[DeltaRow],
+               ramps: Sequence[RampEvaluation], variant_runs: Sequence[RampEvaluation], failures: tuple[Failure, ...],
+               command: str) -> StudySummary:
+    """What the study found (`StudySummary`), from the stages' results: the scenario runs `by`, the
+    delta sweep's rows, the rows' own ramps and the resolution variants' ramps."""
+    rows = boundaries.merge(ramps)
+    tolerances = measured_tolerances(p, by, rows, variant_runs)
     rows = verdicts.with_tolerances(rows, tolerances)
     checks = verdicts.scenario_checks(p, by, tolerances)
-    answers = {**checks.answers, **verdicts.ramp_answers(rows, tolerances)}
+    answers = verdicts.merged(checks.answers, verdicts.ramp_answers(rows, tolerances))
     liftoff = next((r.pred for r in rows if r.family == "liftoff"), None)
     return StudySummary(
         robot=robot, mode=mode, questions=tuple(verdicts.questions(answers, tolerances.get("cross_engine"))),
         verdicts=tuple(verdicts.verdict_rows(answers)), boundaries=tuple(rows), checks=checks,
-        delta_sweep=tuple(v for v in done if isinstance(v, DeltaRow)), tolerances=tolerances,
+        delta_sweep=tuple(deltas), tolerances=tolerances,
         errata=tuple(errata(p, checks.gyroscopic, rows)),
         assumptions=tuple(assumptions.table(p, by.get(("step-steer", "mujoco")), liftoff)), failures=failures,
         extended_curves=extended_curves(p, rows), runs=by, scenarios=tuple(SCENARIO_MODELS), command=command)

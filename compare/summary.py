@@ -61,8 +61,10 @@ class StudySummary(Record):
     scenarios: tuple[str, ...]
     command: str
 
-    def _settings(self, key: str, model: str) -> object:
-        return next((r.extra.get(key) for (_, mdl), r in self.runs.items() if mdl == model and key in r.extra), None)
+    def _settings(self, key: str, model: str | None = None) -> object:
+        """``extra[key]`` of the first run of `model` (any model: None) that records it."""
+        return next((r.extra[key] for (_, mdl), r in self.runs.items() if model in (None, mdl) and key in r.extra),
+                    None)
 
     def to_dict(self) -> dict:
         """summary.json's content (``wall_s`` is set when the folder is written)."""
@@ -85,8 +87,7 @@ class StudySummary(Record):
             "mujoco_settings": self._settings("mujoco_settings", "mujoco"),
             "drake_settings": {e: runners.ENGINE_SETTINGS[e].to_dict() if runners.ENGINE_SETTINGS[e] else
                                self._settings("drake_settings", e) for e in DRAKE_SETTINGS_OF},
-            "onset_settings": next((r.extra["onset_settings"] for r in self.runs.values()
-                                    if "onset_settings" in r.extra), None),
+            "onset_settings": self._settings("onset_settings"),
             "versions": versions(),
             "provenance": provenance(),
             "verdict_settings": {"settle_s": SETTLE_S},

@@ -106,7 +106,7 @@ def scenario_checks(p: Params, by: Mapping[tuple[str, str], RunResult], toleranc
     """Eq. (5) and 5-ext on each engine's own state, and eq. (3)'s two readings against MuJoCo, on
     the scenario runs `by` ({(scenario, model): RunResult}): the verdicts, the ``eq5`` rows and
     per-engine series, the ``gyroscopic`` and ``trajectory`` rows."""
-    answers: Answers = {}
+    parts: list[Answers] = []
     gyro, trajectory, eq5_rows, eq5_series = [], [], [], {}
     for scenario in EQ5_SCENARIOS:
         a, c = by.get((scenario, "analytic")), by.get((scenario, "analytic-consistent"))
@@ -117,16 +117,16 @@ def scenario_checks(p: Params, by: Mapping[tuple[str, str], RunResult], toleranc
             if m is not None:
                 rows, found = _eq5(p, scenario, m, a, engine, tolerances)
                 eq5_rows += rows
-                answers = merged(answers, found)
+                parts.append(found)
                 eq5_series[(scenario, engine)] = eq5_on_state_table(p, m)
         m = by.get((scenario, "mujoco"))
         if m is None:
             continue
-        gyro += _gyroscopic(scenario, m, a, c, get(scenario, p).x_stop)
         x_stop = get(scenario, p).x_stop
+        gyro += _gyroscopic(scenario, m, a, c, x_stop)
         trajectory.append(TrajectoryRow(scenario, metrics.trajectory_metrics(m, a, x_stop),
                                         metrics.trajectory_metrics(m, c, x_stop)))
-    return ScenarioChecks(answers, tuple(eq5_rows), eq5_series, tuple(gyro), tuple(trajectory))
+    return ScenarioChecks(merged(*parts), tuple(eq5_rows), eq5_series, tuple(gyro), tuple(trajectory))
 
 
 def _add(answers: Answers, criterion: str, metric: str, case: str, unit: str, engine: str,
@@ -251,22 +251,23 @@ def ramp_answers(rows: Sequence[RampRow], tolerances: Tolerances) -> Answers:
     against the sliding onset, the limit's binding constraint against the observed mode, and on the
     lift-off family eq. (5), 5-ext on the inner wheel's trusted load and eqs. (13), 13-ext against a
     real lift-off and the extrapolated one."""
-    answers: Answers = {}
+    parts: list[Answers] = []
     for i, r in enumerate(rows):
         for engine, e in r.engines.items():
             if engine not in boundaries.VERDICT_ENGINES:
                 continue
             at = f"boundaries[{i}].engines.{engine}"
-            answers = merged(answers, sliding_answers(r.pred, e, r.label, engine, at))
+            parts.append(sliding_answers(r.pred, e, r.label, engine, at))
             match = boundaries.binding_matches(r.pred, e.obs)
             if match is not None:
-                _add(answers, "turn-limit", "binding_matches", r.label, "1 (1 = yes)", engine,
-                    judged(float(match), 0.0, match, "" if match else f"observed {e.obs.sliding_onset_criterion} "
-                           f"(wheel {e.obs.sliding_onset_wheel}), predicted {r.pred.limit_binding}", "exact"))
+                o = e.obs
+                why = "" if match else (f"observed {o.sliding_onset_criterion} (wheel {o.sliding_onset_wheel}), "
+                                        f"predicted {r.pred.limit_binding}")
+                parts.append({("turn-limit", "binding_matches", r.label, "1 (1 = yes)"):
+                              {engine: judged(float(match), 0.0, match, why, "exact")}})
             if r.family == "liftoff":
-                answers = merged(answers, liftoff_answers(r.pred, e, r.label, engine, at,
-                                                          tolerances[f"eq5_max_{engine}"]))
-    return answers
+                parts.append(liftoff_answers(r.pred, e, r.label, engine, at, tolerances[f"eq5_max_{engine}"]))
+    return merged(*parts)
 
 
 def onset_status(pred: float, obs: float | None, until: float, lifted_first: bool, tol: float) -> str:
