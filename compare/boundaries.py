@@ -9,7 +9,11 @@ own a and its own f):
 * ``liftoff``: the centre of mass near the axle (a = 0.005 m, 0.02 m, 0.05 m), h = 0.5 m, a grippy
   floor (f in {1.0, 1.5}), R = 1 m (quick: a = 0.005 and 0.02 m, f = 1.0): the inner wheel's load
   comes close to zero before the determinate limit, where eq. (13) would be judged if a wheel
-  lifted before one slides (none does: the robot slides first, and eq. (13) is preempted).
+  lifted before one slides (none does: the robot slides first, and eq. (13) is preempted);
+* ``free-wheel``: the lift-off family's robot with a = 0.05 m on f = 1.5, R = 1 m, in the
+  free-wheel turn (`compare.free_wheel`): a dynamic turn in which the inner wheel transmits no
+  traction, so that its load can reach zero while both wheels roll; eqs. (13) and 13-ext (along
+  the manoeuvre) are judged against a real lift-off there.
 
 A ramp's row (`compare.rows.RampRow`; ``boundaries`` in summary.json, docs/schema.md) holds the
 predictions, which do not depend on an engine, and each engine's entry (`compare.observed`,
@@ -25,10 +29,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analytic.turn_limit import first_saturation
+from analytic.turn_limit import FirstSaturation, first_saturation
 from compare import observed, runners, variants
 from compare.inner_wheel import inner_wheel
 from compare.points import RampPoint
+from compare.ramp import Ramp
 from compare.rows import EngineEntry, RampEvaluation, RampPredictions, RampRow
 from robot.params import Params
 from robot.records import Record
@@ -37,6 +42,10 @@ from robot.scenarios import scale_for
 
 ENGINES = runners.ENGINES
 VERDICT_ENGINES = ("mujoco", "drake")  # the engines whose onsets are verdicts ("drake-sap": shown once)
+# the families whose ramps have a rate that the rate variants can change (the free-wheel turn's rise
+# follows from its robot: compare.free_wheel)
+RATE_FAMILIES = ("boundary", "liftoff")
+LIFTOFF_FAMILIES = ("liftoff", "free-wheel")  # the families judged on eqs. (5), (13) at the inner wheel
 # the resolution variants (compare.variants) run on the resolution ramps (`plan`): the verdict engines'
 # contact variants on the same two ramps as "drake-sap", the ramp rate halved and doubled (MuJoCo) on
 # those and on the lift-off family's a = 0.02 m, f = 1 ramp; they measure tolerance components
@@ -57,6 +66,9 @@ LIFTOFF_H_M = 0.5
 # almost no traction and lift-off comes closest to the determinate limit (docs/validation.md)
 LIFTOFF_A_F = ((0.02, 1.0), (0.02, 1.5), (0.05, 1.5), (0.005, 1.0))
 LIFTOFF_A_F_QUICK = ((0.02, 1.0), (0.005, 1.0))
+# the free-wheel turn's robot: the lift-off family's a = 0.05 m on f = 1.5 (its support keeps a
+# load of about 1 N where the inner wheel's reaches zero; with a = 0.02 m, under 0.5 N)
+FREE_WHEEL_A_F = (0.05, 1.5)
 
 
 @dataclass(frozen=True)
@@ -88,6 +100,8 @@ def plan(p: Params, quick: bool) -> list[PlannedRamp]:
     lift = LIFTOFF_A_F_QUICK if quick else LIFTOFF_A_F
     out += [PlannedRamp("liftoff", p.replace(h=LIFTOFF_H_M * scale, f=f, a=a * a_scale), mid, True,
                         (a, f) == LIFTOFF_A_F[0]) for a, f in lift]
+    a, f = FREE_WHEEL_A_F
+    out.append(PlannedRamp("free-wheel", p.replace(h=LIFTOFF_H_M * scale, f=f, a=a * a_scale), mid, True, True))
     return out
 
 
@@ -102,6 +116,8 @@ def engines_for(ramp: PlannedRamp) -> tuple[str, ...]:
         out.append("drake")
         if ramp.family == "boundary" and ramp.resolution:
             out += ["drake-sap", *variants.CONTACT]
+        elif ramp.family == "free-wheel":
+            out += list(variants.CONTACT)
     return tuple(out)
 
 
@@ -113,7 +129,7 @@ def points(quick: bool, p: Params, engines: tuple[str, ...] | None = None) -> li
         for e in engines or engines_for(rp):
             v = variants.of_run(e)
             out.append(RampPoint(rp.family, rp.p, rp.radius_m, e, variant=v.label if v else None))
-        if engines is None and rp.resolution:
+        if engines is None and rp.resolution and rp.family in RATE_FAMILIES:
             out += [RampPoint(rp.family, rp.p, rp.radius_m, v.engine, v.rate_factor, v.label) for v in variants.RATES]
     return out
 
@@ -121,14 +137,15 @@ def points(quick: bool, p: Params, engines: tuple[str, ...] | None = None) -> li
 def predictions(p: Params, radius: float, family: str = "boundary", rate_factor: float = 1.0) -> RampPredictions:
     """The engine-independent part of a ramp's row: the ramp, eq. (8), eq. (13), 13-ext, the
     determinate limit with its binding constraint and the first-saturation band."""
-    plan_ = runners.ramp_for(p, radius, rate_factor, family == "liftoff")
+    plan_ = runners.ramp_for(p, radius, rate_factor, family)
     return _predictions(p, plan_)
 
 
 def _predictions(p: Params, plan_: runners.RampPlan) -> RampPredictions:
     rp, lim, st = plan_.ramp, plan_.limit, plan_.steady
-    eq_sat = first_saturation(p, rp.radius, rp.alpha, "equal")
-    prop_sat = first_saturation(p, rp.radius, rp.alpha, "proportional")
+    steady = isinstance(rp, Ramp)  # the first-saturation band is a steady turn's (not the free-wheel turn's)
+    eq_sat = first_saturation(p, rp.radius, rp.alpha, "equal") if steady else FirstSaturation(math.nan)
+    prop_sat = first_saturation(p, rp.radius, rp.alpha, "proportional") if steady else FirstSaturation(math.nan)
     return RampPredictions(
         h_m=p.h, f=p.f, a_m=p.a, radius_m=rp.radius, eq8_slip_VOmega=st.eq8_slip, eq13_liftoff_VOmega=st.eq13_liftoff,
         ext_liftoff_VOmega=_finite(st.ext_liftoff), limit_VOmega=_finite(lim.VOmega), limit_binding=lim.binding,

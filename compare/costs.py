@@ -24,5 +24,5 @@ def point_cost(pt: RunPoint | DeltaPoint | RampPoint) -> float:
         return SIM_COST[pt.model] * get(pt.scenario, pt.p).duration_s
     if isinstance(pt, DeltaPoint):
         return SIM_COST[pt.model] * RUNS_PER_DELTA_POINT * pt.T_target_s
-    plan = runners.ramp_for(pt.p, pt.radius_m, pt.rate_factor, pt.family == "liftoff")
+    plan = runners.ramp_for(pt.p, pt.radius_m, pt.rate_factor, pt.family)
     return SIM_COST[pt.engine] * plan.ramp.duration_s

@@ -94,7 +94,33 @@ def _liftoff_search(p: Params, rows: Sequence[RampRow]) -> list[Erratum]:
              f"h = {r0.h_m:g} m, f = {r0.f:g}, R = {r0.radius_m:g} m: " + "; ".join(found)
              + "; in the study's engines: " + "; ".join(
                  f"{eng} slid first on {sum(e.obs.sliding_onset_kind not in ('liftoff', 'none') for e in es)} of "
-                 f"{len(es)} lift-off ramps" for eng, es in _by_engine(family).items()))]
+                 f"{len(es)} lift-off ramps" for eng, es in _by_engine(family).items()))] + _free_wheel(rows)
+
+
+def _free_wheel(rows: Sequence[RampRow]) -> list[Erratum]:
+    """What the free-wheel turn (compare.free_wheel), a dynamic turn with no traction on the inner
+    wheel, shows: which wheel each engine lost first, against eq. (13) and 13-ext along it."""
+    out = []
+    for r in (r for r in rows if r.family == "free-wheel"):
+        seen = []
+        for eng, e in r.engines.items():
+            o = e.obs
+            if o.lifted_first:
+                seen.append(f"{eng}: wheel {o.liftoff_wheel} lost its contact at {o.liftoff_VOmega:.4g} m/s^2 before "
+                            f"any wheel slid ({r.pred.ext_liftoff_VOmega / o.liftoff_VOmega:.3f}x for 13-ext, "
+                            f"{r.pred.eq13_liftoff_VOmega / o.liftoff_VOmega:.3f}x for eq. 13)")
+            else:
+                seen.append(f"{eng}: {o.sliding_onset_kind} first" + (f" at {o.sliding_onset_VOmega:.4g} m/s^2"
+                                                                      if o.sliding_onset_VOmega else ""))
+        out.append(Erratum("eq. (13) / Fig. 6 text", "a dynamic turn can lift a wheel before one slides: in the "
+                           "free-wheel turn the outer wheel alone drives and turns the robot (the inner wheel "
+                           "transmits no traction, the yaw rate falls slowly), and the inner wheel's load reaches "
+                           "zero while both wheels roll; its lift-off comes where 5-ext along the manoeuvre puts it "
+                           "(its longitudinal load transfer a_x = (J1 Omegadot / M + a a_y) / l included), not "
+                           "where eq. (13) does (docs/validation.md)",
+                           f"{r.label}: eq. (13) {r.pred.eq13_liftoff_VOmega:.4g}, 13-ext "
+                           f"{r.pred.ext_liftoff_VOmega:.4g} m/s^2; " + "; ".join(seen)))
+    return out
 
 
 def _by_engine(rows: Sequence[RampRow]) -> dict[str, list[EngineEntry]]:

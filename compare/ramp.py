@@ -56,6 +56,9 @@ class Ramp:
         V = self.V0 + self.alpha * np.asarray(t, float)
         return V, V / self.radius, self.alpha, self.alpha / self.radius
 
+    def describe(self) -> str:
+        return f"quasi-static ramp on R = {self.radius} m, V|Omega| {self.q_start:.3g} -> {self.q_end:.3g} m/s^2"
+
 
 def required_currents(q: Params, V: np.ndarray, Omega: np.ndarray, Vdot: float | np.ndarray,
                       Omegadot: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -72,7 +75,9 @@ def required_currents(q: Params, V: np.ndarray, Omega: np.ndarray, Vdot: float |
 
 
 def ramp_scenario(p: Params, ramp: Ramp, name: str = "ramp") -> Scenario:
-    """The open-loop scenario (voltages of the inverted model) that performs `ramp`."""
+    """The open-loop scenario (voltages of the inverted model) that performs `ramp` (a `Ramp`, or
+    any motion with its interface: ``radius``, ``V0``, ``duration_s``, ``motion(t)``, ``describe()``;
+    `compare.free_wheel.FreeWheelTurn`)."""
     if not ramp.radius > p.l:
         raise ValueError(f"radius {ramp.radius} m must exceed l = {p.l} m (both wheels forward)")
 
@@ -91,5 +96,4 @@ def ramp_scenario(p: Params, ramp: Ramp, name: str = "ramp") -> Scenario:
     circle = Path.from_pieces(start, [("arc", ramp.radius, 1.9 * math.pi)])  # drawn only
     return Scenario(name, circle, ramp.duration_s, open_loop=voltages, start=start,
                     initial_velocity=(ramp.V0, ramp.V0 / ramp.radius),
-                    description=f"quasi-static ramp on R = {ramp.radius} m, V|Omega| "
-                                f"{ramp.q_start:.3g} -> {ramp.q_end:.3g} m/s^2")
+                    description=ramp.describe())

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from analytic.extended import SteadyOnsets, steady_onsets
 from analytic.reference import simulate
 from analytic.turn_limit import Q_MAX, TurnLimit, turn_limit
+from compare import free_wheel
 from compare.points import RampPoint, RunPoint
 from compare.ramp import Ramp, ramp_rate, ramp_scenario
 from drake_model.run import run as run_drake
@@ -76,28 +77,58 @@ RAMP_END_FACTOR = 1.1
 
 @dataclass(frozen=True)
 class RampPlan(Record):
-    """A ramp and what it is judged against: the steady turn's onsets (`steady_onsets`) and the
-    determinate limit at the ramp's own dV/dt (`limit`)."""
+    """A ramp (a quasi-static `Ramp`, or the free-wheel family's `free_wheel.FreeWheelTurn`) and what
+    it is judged against: the turn's onsets (`steady_onsets`; along the free-wheel turn,
+    `free_wheel.predicted`) and the determinate limit at the ramp's own dV/dt (`limit`)."""
 
-    ramp: Ramp
+    ramp: Ramp | free_wheel.FreeWheelTurn
     steady: SteadyOnsets
     limit: TurnLimit
 
 
-def ramp_for(p: Params, radius: float, rate_factor: float = 1.0, liftoff: bool = False) -> RampPlan:
+# the free-wheel turn (compare.free_wheel) ramps quasi-statically to this fraction of the steady
+# limit before its free-wheel rise (the steady turn still holds there with every wheel rolling)
+FREE_WHEEL_RISE_FRACTION = 0.9
+# ... at this multiple of the ramps' quasi-static rate: nothing is judged before the rise, and
+# 5-ext along the manoeuvre carries the ramp's own accelerations (a slower ramp costs 4x the time)
+FREE_WHEEL_RAMP_FACTOR = 4.0
+
+
+def ramp_for(p: Params, radius: float, rate_factor: float = 1.0, family: str = "boundary") -> RampPlan:
     """The ramp that brackets every onset an engine can show at `radius`, and the predictions:
     `analytic.extended.steady_onsets` and the limit (`analytic.turn_limit.turn_limit` with the
     ramp's own dV/dt: `compare.ramp.ramp_rate` times `rate_factor`, which the study varies to
-    measure how far the onsets move with the rate). `liftoff`: the ramp also tests eq. (13)."""
+    measure how far the onsets move with the rate). Family ``liftoff``: the ramp also tests eq. (13);
+    ``free-wheel``: the free-wheel turn (`compare.free_wheel`), judged against its own predictions."""
     steady = steady_onsets(p, radius)
     alpha = ramp_rate(p, radius) * rate_factor
     limit = turn_limit(p, radius, alpha)
-    tested = [limit.VOmega, *([steady.ext_liftoff, steady.eq13_liftoff] if liftoff else [])]
+    if family == "free-wheel":
+        return _free_wheel_plan(p, radius, FREE_WHEEL_RAMP_FACTOR * alpha, limit)
+    tested = [limit.VOmega, *([steady.ext_liftoff, steady.eq13_liftoff] if family == "liftoff" else [])]
     ends = [v for v in tested if math.isfinite(v)]
     if not ends:
         raise UserError(f"no onset below {Q_MAX:g} m/s^2 on R = {radius} m for these parameters: nothing to ramp to")
     starts = [v for v in (steady.ext_slip, steady.ext_liftoff, limit.VOmega) if math.isfinite(v)]
     return RampPlan(Ramp(radius, RAMP_START_FRACTION * min(starts), RAMP_END_FACTOR * max(ends), alpha), steady, limit)
+
+
+def _free_wheel_plan(p: Params, radius: float, alpha: float, steady_limit: TurnLimit) -> RampPlan:
+    """The free-wheel turn from the steady turn's quasi-static ramp, run to RAMP_END_FACTOR times its
+    predicted lift-off (the motion up to the lift-off does not depend on where it ends)."""
+    if not math.isfinite(steady_limit.VOmega):
+        raise UserError(f"the steady turn on R = {radius} m holds up to {Q_MAX:g} m/s^2: no free-wheel turn from it")
+    reach = 1.5 * p.g * p.l / p.h  # beyond the lift-off of 5-ext without its small terms (g l / h + j / a1)
+    try:
+        first = free_wheel.FreeWheelTurn.of(p, radius, RAMP_START_FRACTION * steady_limit.VOmega,
+                                            FREE_WHEEL_RISE_FRACTION * steady_limit.VOmega, reach, alpha)
+        steady, limit = free_wheel.predicted(p, first)
+    except ValueError as e:
+        raise UserError(f"free-wheel turn on R = {radius} m: {e}") from None
+    if not math.isfinite(steady.ext_liftoff):
+        raise UserError(f"the free-wheel turn on R = {radius} m never unloads its inner wheel: nothing to judge")
+    end = RAMP_END_FACTOR * max(steady.ext_liftoff, steady.eq13_liftoff)
+    return RampPlan(dataclasses.replace(first, q_end=end), steady, limit)
 
 
 @dataclass(frozen=True)
@@ -110,6 +141,6 @@ class RampRun(Record):
 
 def ramp(point: RampPoint) -> RampRun:
     """The point's engine on the point's ramp (at its rate factor; the lift-off family's ramp also
-    runs past eq. 13's lift-off)."""
-    plan = ramp_for(point.p, point.radius_m, point.rate_factor, point.family == "liftoff")
+    runs past eq. 13's lift-off; the free-wheel family's is the free-wheel turn)."""
+    plan = ramp_for(point.p, point.radius_m, point.rate_factor, point.family)
     return RampRun(run(point.engine, point.p, ramp_scenario(point.p, plan.ramp, name="ramp")), plan)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from compare import boundaries, metrics, outcomes, resolution
+from compare import boundaries, metrics, outcomes, resolution, variants
 from compare.metrics import ForceErrors, TrajectoryMetrics
 from compare.observed import Observation
 from compare.outcomes import EngineAnswer, judged
@@ -233,6 +233,13 @@ def ramp_tolerances(entry: EngineEntry, common: Mapping[str, Sequence[Component]
     return RampTolerances(onset, detected, extrapolated)
 
 
+def _entering(family: str, components: Sequence[Component]) -> list[Component]:
+    """The common components that enter a ramp of `family`: on a family without a ramp rate
+    (`boundaries.RATE_FAMILIES`), not the rate variants' (measured on other manoeuvres)."""
+    rate_names = {v.component_name for v in variants.RATES}
+    return [c for c in components if family in boundaries.RATE_FAMILIES or c.name not in rate_names]
+
+
 def with_tolerances(rows: Sequence[RampRow], tolerances: Tolerances) -> list[RampRow]:
     """The rows with each verdict engine's entry carrying its measured tolerances (`ramp_tolerances`,
     with the engine's common components ``<name>_<engine>`` of `tolerances`)."""
@@ -240,7 +247,7 @@ def with_tolerances(rows: Sequence[RampRow], tolerances: Tolerances) -> list[Ram
     for r in rows:
         engines = dict(r.engines)
         for engine in set(engines) & set(boundaries.VERDICT_ENGINES):
-            common = {n: tolerances[f"{n}_{engine}"].components for n in COMMON_TOLERANCES}
+            common = {n: _entering(r.family, tolerances[f"{n}_{engine}"].components) for n in COMMON_TOLERANCES}
             engines[engine] = engines[engine].replace(tolerances=ramp_tolerances(engines[engine], common))
         out.append(r.replace(engines=engines))
     return out
@@ -265,7 +272,7 @@ def ramp_answers(rows: Sequence[RampRow], tolerances: Tolerances) -> Answers:
                                         f"predicted {r.pred.limit_binding}")
                 parts.append({("turn-limit", "binding_matches", r.label, "1 (1 = yes)"):
                               {engine: judged(float(match), 0.0, match, why, "exact")}})
-            if r.family == "liftoff":
+            if r.family in boundaries.LIFTOFF_FAMILIES:
                 parts.append(liftoff_answers(r.pred, e, r.label, engine, at, tolerances[f"eq5_max_{engine}"]))
     return merged(*parts)
 

@@ -12,7 +12,7 @@ EQ_LABEL = {"5": "Eq. (5)", "5-ext": "5-ext (ours)", "8": "Eq. (8)", "turn-limit
             "13": "Eq. (13)", "13-ext": "13-ext (ours)"}
 EQ_ORDER = {"5": 0, "5-ext": 1, "8": 2, "turn-limit": 3, "13": 4, "13-ext": 5}
 ENGINE_LABEL = {"mujoco": "MuJoCo", "drake": "Drake", "drake-sap": "Drake (sap)"}
-FAMILY = {"boundary": "boundary family", "liftoff": "lift-off family"}
+FAMILY = {"boundary": "boundary family", "liftoff": "lift-off family", "free-wheel": "free-wheel turn"}
 
 
 def verdict_engines(v: pd.DataFrame) -> list[str]:
