@@ -1,9 +1,9 @@
 """The free-wheel turn: a dynamic turn that lifts the inner wheel before either wheel slides.
 
 No quasi-static turn of this robot lifts a wheel first (`compare.errata`): where the inner wheel's
-load reaches zero it must still brake, for the yaw moment of the lateral force acting a ahead of
-the axle. A dynamic turn need not. With a frictionless support the floor forces follow from the
-motion (`analytic.extended`):
+load reaches zero it must still brake, against the yaw moment of the lateral force at the axle, a
+behind the centre of mass. A dynamic turn need not. With a frictionless support the floor forces
+follow from the motion (`analytic.extended`):
 
     Fx2 = [ M a_x - (J1 Omegadot + a M a_y) / l ] / 2,
     a_x = Vdot - a Omega^2,   a_y = V Omega + a Omegadot
@@ -23,14 +23,14 @@ N2 = (N1 + N2) / 2 - M h a_y / (2 l), so
 At a constant yaw rate (j = 0) the support unloads together with the inner wheel (the robot would
 stand on its outer wheel alone); a decelerating yaw rate (Omegadot = -w < 0) keeps it loaded:
 `yaw_deceleration` takes the w that leaves the support CASTER_SHARE of its static load at the
-predicted lift-off. Eq. (13), which takes a_x = 0 and Omegadot = 0, puts the lift-off at
-V Omega = g l a1 / (h (a + a1)).
+predicted lift-off. A larger w also slows the rise of V Omega (the yaw rate falls while the speed
+grows): where the rise does not reach the lift-off, `compare.runners` halves the share. Eq. (13),
+which takes a_x = 0 and Omegadot = 0, puts the lift-off at V Omega = g l a1 / (h (a + a1)).
 
-The manoeuvre (`FreeWheelTurn`): a steady left turn on `radius` at V |Omega| = q_start for
-a quasi-static ramp (as `compare.ramp.Ramp`) up to q_rise, then the free-wheel rise with Omegadot = -w,
-blended in linearly over BLEND_S (a step
-in Vdot would be a step in the currents), until V |Omega| = q_end. It has the interface of
-`compare.ramp.Ramp`: its voltages come from the same inversion of the reduced model
+The manoeuvre (`FreeWheelTurn`): a quasi-static ramp (as `compare.ramp.Ramp`) on `radius` from
+V |Omega| = q_start to q_rise, then the free-wheel rise with Omegadot = -w, blended in smoothly
+over BLEND_S (a step in Vdot would be a step in the currents), until V |Omega| = q_end. It has the
+interface of `compare.ramp.Ramp`: its voltages come from the same inversion of the reduced model
 (`compare.ramp.ramp_scenario`).
 """
 
@@ -48,7 +48,9 @@ from analytic.extended import SteadyOnsets, normal_forces_ext, steady_onsets, wh
 from analytic.turn_limit import TurnLimit, TurnState
 from robot.params import Params
 
-BLEND_S = 0.1  # s: the ramp's accelerations blended into the free-wheel rise's
+# s: the ramp's accelerations blended into the free-wheel rise's (with 0.1 s, the jerk at the blend's
+# ends set off load transients of 0.7 % (MuJoCo) and 2.1 % (Drake) of Ns against 5-ext)
+BLEND_S = 0.5
 RISE_MAX_S = 20.0  # s: the longest free-wheel rise searched for q_end
 # the support's share of its static load M g a / (a + a1) left at the predicted lift-off: a design
 # choice of the manoeuvre (the support must stay loaded for the lift-off to be the inner wheel's alone)
@@ -57,10 +59,10 @@ GRID_N = 2001  # samples of the manoeuvre searched for the predicted onsets (eac
 ODE_RTOL, ODE_ATOL = 1e-11, 1e-13  # the speed's integration: far below the engines' resolution
 
 
-def yaw_deceleration(p: Params) -> float:
-    """w (rad/s^2) that leaves the support CASTER_SHARE of its static load where the inner wheel's
-    load reaches zero: Nc = h J1 w / (l a1) (module docstring)."""
-    return CASTER_SHARE * p.M * p.g * p.a / (p.a + p.a1) * p.l * p.a1 / (p.h * p.J1)
+def yaw_deceleration(p: Params, share: float = CASTER_SHARE) -> float:
+    """w (rad/s^2) that leaves the support `share` of its static load where the inner wheel's load
+    reaches zero: Nc = h J1 w / (l a1) (module docstring)."""
+    return share * p.M * p.g * p.a / (p.a + p.a1) * p.l * p.a1 / (p.h * p.J1)
 
 
 @dataclass(frozen=True)
@@ -88,9 +90,10 @@ class FreeWheelTurn:
                              f"q_end: {self}")
 
     @classmethod
-    def of(cls, p: Params, radius: float, q_start: float, q_rise: float, q_end: float, alpha: float) -> FreeWheelTurn:
-        """The manoeuvre for robot `p`, its yaw deceleration by `yaw_deceleration`."""
-        return cls(radius, q_start, q_rise, q_end, alpha, yaw_deceleration(p), p.a, p.l, p.J1, p.M)
+    def of(cls, p: Params, radius: float, q_start: float, q_rise: float, q_end: float, alpha: float,
+           share: float = CASTER_SHARE) -> FreeWheelTurn:
+        """The manoeuvre for robot `p`, its yaw deceleration by `yaw_deceleration` (`share`)."""
+        return cls(radius, q_start, q_rise, q_end, alpha, yaw_deceleration(p, share), p.a, p.l, p.J1, p.M)
 
     @property
     def V0(self) -> float:
@@ -103,7 +106,8 @@ class FreeWheelTurn:
 
     def _accelerations(self, t, V, Om):
         """Vdot, Omegadot: the ramp's, blended over BLEND_S into the free-wheel rise's."""
-        s = np.clip((np.asarray(t, float) - self.rise_s) / BLEND_S, 0.0, 1.0)
+        u = np.clip((np.asarray(t, float) - self.rise_s) / BLEND_S, 0.0, 1.0)
+        s = u * u * (3 - 2 * u)  # smoothstep: no step in the accelerations' rate at either end
         Omd = (1 - s) * self.alpha / self.radius - s * self.w
         free = self.a_m * Om**2 + (self.J1 * Omd / self.M + self.a_m * (V * Om + self.a_m * Omd)) / self.l_m
         return (1 - s) * self.alpha + s * free, Omd

@@ -659,7 +659,8 @@ def _colour_mask(png, colour):
 @pytest.mark.slow
 def test_boundary_map_shows_onsets_and_predictions(study, tmp_path):
     """Each group's first ramp in rerun's viewer: its V|Omega| plot shows the observed onset's marker
-    (beside the legend's dot: two patches of its colour) and every prediction line the blueprint holds
+    (the sliding onset's, or the lift-off's where a wheel lifted first; beside the legend's dot: two
+    patches of its colour) and every prediction line the blueprint holds
     as a line across the plot (inside the y range; overlapping ones each visible)."""
     from PIL import Image
     from scipy import ndimage
@@ -679,7 +680,8 @@ def test_boundary_map_shows_onsets_and_predictions(study, tmp_path):
             (view,) = [w for w in v.views() if w.name.startswith("V |Omega|")]
             png = v.screenshot(tmp_path / f"vomega-{recording_render.slug(group)}.png", view_id=view.view_id)
             contents = r.views()[f"/view/{view.view_id}"]["contents"]
-            marker = ndimage.label(_colour_mask(png, SERIES_POINTS["sliding_onset"][1]))[1]
+            # the group's observed onset: a sliding onset, or on the free-wheel turn a lift-off
+            marker = max(ndimage.label(_colour_mask(png, SERIES_POINTS[kind][1]))[1] for kind in SERIES_POINTS)
             assert marker >= 2, (group, png)  # the legend's dot and the marker
             lines = [c.rsplit("/", 1)[1] for c in contents if c.rsplit("/", 1)[1] in PREDICTION_COLORS
                      and c in r.entities]

@@ -176,12 +176,37 @@ def test_limit_holds_in_both_engines_on_every_ramp(study):
 
 
 def test_paper_eq8_verdicts_pinned(study):
-    """Eq. (8) is non-conservative on every ramp (a regression that flips it fails here): it predicts
-    sliding 25 % to 200 % later than the robot slides (quick study: 1.33 to 2.83), in both engines."""
+    """Eq. (8) is non-conservative on every ramp where the robot slides (a regression that flips it
+    fails here): it predicts sliding 25 % to 200 % later than the robot slides (quick study: 1.33 to
+    2.83), in both engines; on the free-wheel turn the inner wheel lifts first (preempted)."""
     _, summary = study
     ratios = [v["value"] for v in _verdicts(summary, "8") if v["metric"] == "onset_ratio"]
     assert ratios and all(1.2 < q < 3.0 for q in ratios), ratios
-    assert all(q["outcome"] == "fails" for q in _questions(summary, "8")), _questions(summary, "8")
+    qs = _questions(summary, "8")
+    free = [q for q in qs if q["case"].startswith("free-wheel")]
+    assert free and all(q["outcome"] == "preempted" for q in free), free
+    assert all(q["outcome"] == "fails" for q in qs if q not in free), qs
+
+
+# a regression guard, not a verdict tolerance: the engines' lift-offs on the free-wheel turn lie 0.2 %
+# (Drake) and 1 % (MuJoCo) from 13-ext; twice the larger. Eq. (13) reads about 0.85 there
+FREE_WHEEL_13_EXT_BAND = 0.02
+EQ13_EARLY_BELOW = 0.9
+
+
+def test_free_wheel_turn_lifts_the_inner_wheel_first_where_13_ext_puts_it(study):
+    """The free-wheel turn (compare.free_wheel): in both engines wheel 2 loses its contact before any
+    wheel slides, near 13-ext along the manoeuvre, while eq. (13), which leaves out the longitudinal
+    load transfer, is more than 10 % early (the engines' measured disagreement on this
+    lift-off is about 1 %: MuJoCo's soft contact lets the unloaded wheel go later)."""
+    _, summary = study
+    (row,) = [b for b in summary["boundaries"] if b["family"] == "free-wheel"]
+    for engine in ("mujoco", "drake"):
+        e = row["engines"][engine]
+        assert e["sliding_onset_kind"] == "liftoff" and e["liftoff_wheel"] == 2 and e["sliding_onset_VOmega"] is None
+        assert row["ext_liftoff_VOmega"] / e["liftoff_VOmega"] == pytest.approx(1.0, abs=FREE_WHEEL_13_EXT_BAND)
+        assert row["eq13_liftoff_VOmega"] / e["liftoff_VOmega"] < EQ13_EARLY_BELOW
+    assert row["limit_VOmega"] is None
 
 
 def test_cross_engine_tolerance_is_measured_where_physics_fixes_the_answer(study):

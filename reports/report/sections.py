@@ -235,19 +235,23 @@ LIFTOFF_OBS = ("sliding_onset_VOmega", "liftoff_VOmega", "liftoff_detected_VOmeg
 
 def sec_eq13(ctx) -> Section:
     s = opening(ctx, "eq13", "Eq. (13): lift-off",
-                "The lift-off family of ramps brings lift-off close to the turn limit. Each engine's observed "
-                "lift-off (`onset_ratio`) and its trusted inner-wheel load extrapolated to zero "
-                "(`onset_ratio_extrapolated`) against eq. (13) and 13-ext; where the robot slides before the "
-                "predicted lift-off, the lift-off cannot occur (preempted). The tables show every value the "
-                "ratios use: the predictions, the sliding onset, the lift-offs observed (– where none was) and "
-                "the extrapolation.", ("13", "13-ext"))
+                "The lift-off family of ramps brings lift-off close to the turn limit; the free-wheel turn, a "
+                "dynamic turn whose inner wheel transmits no traction, lets that wheel lift while both roll. "
+                "Each engine's observed lift-off (`onset_ratio`) and its trusted inner-wheel load extrapolated "
+                "to zero (`onset_ratio_extrapolated`) against eq. (13) and 13-ext (on the free-wheel turn, "
+                "along it); where the robot slides before the predicted lift-off, the lift-off cannot occur "
+                "(preempted). The tables show every value the ratios use: the predictions, the sliding onset, "
+                "the lift-offs observed (– where none was) and the extrapolation.", ("13", "13-ext"))
     b = ctx.tables["boundaries"]
-    lift = b.assign(ramp=np.arange(len(b)))[b["family"] == "liftoff"] if not b.empty and "family" in b.columns else b
-    for engine in engines(lift) if not lift.empty else []:
-        ran = lift[lift[f"{engine}_sliding_onset_VOmega"].notna()]
-        if not ran.empty:
-            _observed(s, ran, engine, LIFTOFF_KEYS, LIFTOFF_OBS, f"Lift-off family in {ENGINE_STYLE[engine][0]}",
-                      {f"{engine}_liftoff_fit_VOmega": "fit window V|Ω| (m/s²)"})
+    has = not b.empty and "family" in b.columns
+    for family, title in (("liftoff", "Lift-off family"), ("free-wheel", "Free-wheel turn")):
+        lift = b.assign(ramp=np.arange(len(b)))[b["family"] == family] if has else b.iloc[0:0]
+        for engine in engines(lift) if not lift.empty else []:
+            cols = [c for c in (f"{engine}_sliding_onset_VOmega", f"{engine}_liftoff_VOmega") if c in lift.columns]
+            ran = lift[lift[cols].notna().any(axis=1)] if cols else lift.iloc[0:0]
+            if not ran.empty:
+                _observed(s, ran, engine, LIFTOFF_KEYS, LIFTOFF_OBS, f"{title} in {ENGINE_STYLE[engine][0]}",
+                          {f"{engine}_liftoff_fit_VOmega": "fit window V|Ω| (m/s²)"})
     return s
 
 
