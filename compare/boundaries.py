@@ -47,9 +47,9 @@ VERDICT_ENGINES = ("mujoco", "drake")  # the engines whose onsets are verdicts (
 RATE_FAMILIES = ("boundary", "liftoff")
 LIFTOFF_FAMILIES = ("liftoff", "free-wheel")  # the families judged on eqs. (5), (13) at the inner wheel
 # the resolution variants (compare.variants) run on the resolution ramps (`plan`): the verdict engines'
-# contact variants on the same two ramps as "drake-sap", the ramp rate halved and doubled (MuJoCo) on
-# those and on the lift-off family's a = 0.02 m, f = 1 ramp; they measure tolerance components
-# (compare.resolution) and are not part of the rows
+# contact variants on the same two ramps as "drake-sap" and on the free-wheel turn, the ramp rate
+# halved and doubled (MuJoCo) on those two and on the lift-off family's a = 0.02 m, f = 1 ramp; they
+# measure tolerance components (compare.resolution) and are not part of the rows
 
 
 # the paper's sweeps (h = r, 0.375, 0.5 m; f = 0.4, 0.7; R = 0.5, 1, 2 m; the lift-off family's
@@ -110,7 +110,8 @@ def engines_for(ramp: PlannedRamp) -> tuple[str, ...]:
     middle radius's ramps and the lift-off family; Drake's other contact approximation ("sap") and
     both engines' contact variants the boundary family's resolution ramps (h = r and the tallest h
     on the robot's own floor, once each; the lift-off ramp that the rate variants also run is 3-6x
-    longer: Drake's half time step there would cost more than the rest of the study)."""
+    longer: Drake's half time step there would cost more than the rest of the study); both engines'
+    contact variants the free-wheel turn too (its lift-off's only resolution)."""
     out = ["mujoco"]
     if ramp.drake:
         out.append("drake")
