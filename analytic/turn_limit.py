@@ -86,12 +86,17 @@ class TurnState:
                 "inner_traction": t1 if inner1 else t2, "outer_traction": t2 if inner1 else t1}
 
 
+def motion_state(p: Params, V, Omega, Vdot, Omegadot) -> TurnState:
+    """The determinate forces of any instant of motion (V, Omega, Vdot, Omegadot): the 5-ext loads
+    and the floor forces of `analytic.extended` (see the module docstring)."""
+    N1, N2, _ = normal_forces_ext(p, V, Omega, Vdot, Omegadot)  # 5-ext loads
+    Fx1, Fy1, Fx2, Fy2 = wheel_floor_forces(p, V, Omega, Vdot, Omegadot, N1, N2, "equal")  # Fy1 + Fy2: the total
+    return TurnState(float(N1), float(N2), float(Fx1), float(Fx2), float(Fy1 + Fy2), p.f)
+
+
 def turn_state(p: Params, radius: float, VOmega: float, alpha: float = 0.0) -> TurnState:
     """The determinate forces of the turn at V |Omega| = VOmega (see the module docstring)."""
-    V, Om, Vd, Omd = ramp_motion(radius, VOmega, alpha)
-    N1, N2, _ = normal_forces_ext(p, V, Om, Vd, Omd)  # 5-ext loads
-    Fx1, Fy1, Fx2, Fy2 = wheel_floor_forces(p, V, Om, Vd, Omd, N1, N2, "equal")  # Fy1 + Fy2: the total
-    return TurnState(float(N1), float(N2), float(Fx1), float(Fx2), float(Fy1 + Fy2), p.f)
+    return motion_state(p, *ramp_motion(radius, VOmega, alpha))
 
 
 def _margin(p: Params, radius: float, alpha: float, q: float) -> float:
@@ -105,18 +110,23 @@ def margin_slope(p: Params, radius: float, alpha: float, q: float, rel_step: flo
     return (_margin(p, radius, alpha, q + h) - _margin(p, radius, alpha, q - h)) / (2 * h)
 
 
-def _first_crossing(fn, q_max: float = Q_MAX) -> float:
-    """The smallest q in (0, q_max] with fn(q) <= 0 (NaN if none), fn > 0 near 0, bracketed on a
-    geometric grid and refined by Brent's method."""
-    grid = np.geomspace(1e-4, q_max, 200)
+def first_crossing(fn, grid) -> float:
+    """The first x of the increasing `grid`'s span with fn(x) <= 0 (NaN if none): bracketed by the
+    grid and refined by Brent's method (the grid's first point if fn <= 0 there already)."""
     prev = grid[0]
     if fn(prev) <= 0:
         return float(prev)
-    for q in grid[1:]:
-        if fn(q) <= 0:
-            return float(brentq(fn, prev, q, xtol=1e-10, rtol=1e-12))
-        prev = q
+    for x in grid[1:]:
+        if fn(x) <= 0:
+            return float(brentq(fn, prev, x, xtol=1e-10, rtol=1e-12))
+        prev = x
     return float("nan")
+
+
+def _first_crossing(fn, q_max: float = Q_MAX) -> float:
+    """The smallest q in (0, q_max] with fn(q) <= 0 (NaN if none), fn > 0 near 0, bracketed on a
+    geometric grid."""
+    return first_crossing(fn, np.geomspace(1e-4, q_max, 200))
 
 
 @dataclass(frozen=True)
@@ -145,9 +155,12 @@ class TurnLimit(Record):
 def turn_limit(p: Params, radius: float, alpha: float = 0.0) -> TurnLimit:
     """The determinate limit of a left turn on `radius` (m) with dV/dt = `alpha` (m/s^2)."""
     q = _first_crossing(lambda x: _margin(p, radius, alpha, x))
-    if not math.isfinite(q):
-        return TurnLimit(q)
-    st = turn_state(p, radius, q, alpha)
+    return limit_at(q, turn_state(p, radius, q, alpha)) if math.isfinite(q) else TurnLimit(q)
+
+
+def limit_at(q: float, st: TurnState) -> TurnLimit:
+    """The limit reached at V |Omega| = `q`, where the forces are `st`: its binding constraint (the
+    smallest margin), the wheel it names and each wheel's predicted slip direction."""
     m = st.margins()
     binding = min(m, key=m.get)
     inner = 1 if st.N1 < st.N2 else 2

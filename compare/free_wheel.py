@@ -24,7 +24,7 @@ At a constant yaw rate (j = 0) the support unloads together with the inner wheel
 stand on its outer wheel alone); a decelerating yaw rate (Omegadot = -w < 0) keeps it loaded:
 `yaw_deceleration` takes the w that leaves the support CASTER_SHARE of its static load at the
 predicted lift-off. A larger w also slows the rise of V Omega (the yaw rate falls while the speed
-grows): where the rise does not reach the lift-off, `compare.runners` halves the share. Eq. (13),
+grows): where the rise does not reach the lift-off, `build` halves the share. Eq. (13),
 which takes a_x = 0 and Omegadot = 0, puts the lift-off at V Omega = g l a1 / (h (a + a1)).
 
 The manoeuvre (`FreeWheelTurn`): a quasi-static ramp (as `compare.ramp.Ramp`) on `radius` from
@@ -36,6 +36,7 @@ interface of `compare.ramp.Ramp`: its voltages come from the same inversion of t
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -44,8 +45,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from analytic.extended import SteadyOnsets, normal_forces_ext, steady_onsets, wheel_floor_forces
-from analytic.turn_limit import TurnLimit, TurnState
+from analytic.extended import SteadyOnsets, steady_onsets
+from analytic.turn_limit import TurnLimit, first_crossing, limit_at, motion_state
+from compare.ramp import Ramp
 from robot.params import Params
 
 # s: the ramp's accelerations blended into the free-wheel rise's (with 0.1 s, the jerk at the blend's
@@ -57,6 +59,12 @@ RISE_MAX_S = 20.0  # s: the longest free-wheel rise searched for q_end
 CASTER_SHARE = 0.1
 GRID_N = 2001  # samples of the manoeuvre searched for the predicted onsets (each refined by brentq)
 ODE_RTOL, ODE_ATOL = 1e-11, 1e-13  # the speed's integration: far below the engines' resolution
+HALVINGS = 8  # `build` halves the support's share at most this often (0.1 -> 0.0004)
+REACH = 1.15  # `build`'s first pass runs this far beyond the lift-off's small-term-free value
+
+
+class RiseTooShort(ValueError):
+    """The free-wheel rise does not reach the end it was given."""
 
 
 def yaw_deceleration(p: Params, share: float = CASTER_SHARE) -> float:
@@ -96,13 +104,18 @@ class FreeWheelTurn:
         return cls(radius, q_start, q_rise, q_end, alpha, yaw_deceleration(p, share), p.a, p.l, p.J1, p.M)
 
     @property
+    def ramp(self) -> Ramp:
+        """The quasi-static ramp before the rise."""
+        return Ramp(self.radius, self.q_start, self.q_rise, self.alpha)
+
+    @property
     def V0(self) -> float:
-        return math.sqrt(self.q_start * self.radius)
+        return self.ramp.V0
 
     @property
     def rise_s(self) -> float:
         """When the free-wheel rise begins (the quasi-static ramp reaches q_rise), s."""
-        return (math.sqrt(self.q_rise * self.radius) - self.V0) / self.alpha
+        return self.ramp.duration_s
 
     def _accelerations(self, t, V, Om):
         """Vdot, Omegadot: the ramp's, blended over BLEND_S into the free-wheel rise's."""
@@ -119,13 +132,14 @@ class FreeWheelTurn:
         sol = solve_ivp(lambda t, y: self._accelerations(t, y[0], y[1]), (0.0, t_max),
                         [self.V0, self.V0 / self.radius], dense_output=True, rtol=ODE_RTOL, atol=ODE_ATOL,
                         max_step=BLEND_S / 4)
-        q = lambda t: float(sol.sol(t)[0] * sol.sol(t)[1]) - self.q_end  # noqa: E731
         ts = np.linspace(self.rise_s, sol.t[-1], GRID_N)
-        above = np.nonzero([q(t) >= 0 for t in ts])[0]
-        if not len(above) or not np.all(sol.sol(ts[: above[0] + 1])[1] > 0):
-            raise ValueError(f"the free-wheel turn does not reach V|Omega| = {self.q_end:.4g} m/s^2 within "
-                             f"{RISE_MAX_S:g} s of its rise with the yaw rate positive")
+        V, Om = sol.sol(ts)
+        above = np.nonzero(V * Om >= self.q_end)[0]
+        if not len(above) or not np.all(Om[: above[0] + 1] > 0):
+            raise RiseTooShort(f"the free-wheel turn does not reach V|Omega| = {self.q_end:.4g} m/s^2 within "
+                               f"{RISE_MAX_S:g} s of its rise with the yaw rate positive")
         i = int(above[0])
+        q = lambda t: float(np.prod(sol.sol(t))) - self.q_end  # noqa: E731
         return sol, float(brentq(q, ts[i - 1], ts[i], xtol=1e-12)) if i else float(ts[0])
 
     @property
@@ -145,47 +159,51 @@ class FreeWheelTurn:
                 f"rate falling at {self.w:.3g} rad/s^2")
 
 
-def state(p: Params, turn: FreeWheelTurn, t: float) -> TurnState:
-    """The determinate forces of the manoeuvre at time t: 5-ext loads and the floor forces."""
-    V, Om, Vd, Omd = turn.motion(t)
-    N1, N2, _ = normal_forces_ext(p, V, Om, Vd, Omd)
-    Fx1, Fy1, Fx2, Fy2 = wheel_floor_forces(p, V, Om, Vd, Omd, N1, N2, "equal")
-    return TurnState(float(N1), float(N2), float(Fx1), float(Fx2), float(Fy1 + Fy2), p.f)
-
-
-def _first_root(fn, t0: float, t1: float) -> float:
-    """The first t in [t0, t1] where fn falls to zero or below (NaN if none)."""
-    ts = np.linspace(t0, t1, GRID_N)
-    vals = np.array([fn(t) for t in ts])
-    neg = np.nonzero(vals <= 0)[0]
-    if len(neg) == 0:
-        return float("nan")
-    i = int(neg[0])
-    return float(ts[0]) if i == 0 else float(brentq(fn, ts[i - 1], ts[i], xtol=1e-12))
-
-
 def predicted(p: Params, turn: FreeWheelTurn) -> tuple[SteadyOnsets, TurnLimit]:
     """The predictions the manoeuvre is judged against, as V |Omega| (m/s^2): eqs. (8) and (13) (the
     paper's, which leave out a_x and Omegadot), the 5-ext lift-off along the manoeuvre (the inner
     wheel's load reaches zero) and the determinate limit along it (the first instant no split of
     the lateral force keeps both wheels rolling while the inner wheel still has a load: NaN where it
-    lifts first)."""
-    steady = steady_onsets(p, turn.radius)
+    lifts first). Raises RiseTooShort where the manoeuvre does not reach its end."""
+    end = turn.duration_s  # first: a rise too short to be judged raises before any other work
+
+    def state(t: float):
+        return motion_state(p, *turn.motion(t))
 
     def q_at(t: float) -> float:
         V, Om, _, _ = turn.motion(t)
         return float(V * Om)
 
-    end = turn.duration_s
-    t_lift = _first_root(lambda t: state(p, turn, t).N2, 0.0, end)
-    t_slide = _first_root(lambda t: min(state(p, turn, t).margins().values()), 0.0,
-                          t_lift * (1 - 1e-9) if math.isfinite(t_lift) else end)
+    t_lift = first_crossing(lambda t: state(t).N2, np.linspace(0.0, end, GRID_N))
+    t_slide = first_crossing(lambda t: min(state(t).margins().values()),
+                             np.linspace(0.0, t_lift * (1 - 1e-9) if math.isfinite(t_lift) else end, GRID_N))
+    steady = steady_onsets(p, turn.radius)
     onsets = SteadyOnsets(steady.eq8_slip, steady.eq13_liftoff, q_at(t_lift) if math.isfinite(t_lift) else math.nan,
                           math.nan)
-    if not math.isfinite(t_slide):
-        return onsets, TurnLimit(math.nan)
-    st = state(p, turn, t_slide)
-    m = st.margins()
-    binding = min(m, key=m.get)
-    return onsets, TurnLimit(q_at(t_slide), binding, 2 if binding == "inner_traction" else 1, N1_N=st.N1,
-                             N2_N=st.N2, Fx1_N=st.Fx1, Fx2_N=st.Fx2, Fy_N=st.Fy)
+    return onsets, limit_at(q_at(t_slide), state(t_slide)) if math.isfinite(t_slide) else TurnLimit(math.nan)
+
+
+def build(p: Params, radius: float, q_start: float, q_rise: float, alpha: float,
+          end_factor: float) -> tuple[FreeWheelTurn, SteadyOnsets, TurnLimit]:
+    """The free-wheel turn of robot `p` on `radius` from the quasi-static ramp (`q_start` to
+    `q_rise` at `alpha`), run to `end_factor` times the later of its predicted lift-offs (the motion
+    up to them does not depend on where it ends), with its predictions (`predicted`). Its yaw
+    deceleration leaves the support CASTER_SHARE of its static load at the lift-off, or that share
+    halved (up to HALVINGS times) where the rise would not reach the lift-off. ValueError where no
+    share does, or where the inner wheel never unloads."""
+    why = ""
+    for k in range(HALVINGS + 1):
+        share = CASTER_SHARE / 2**k
+        # beyond the lift-off of 5-ext without its small terms, V Omega = g l / h - J1 w / (M a1) + a w
+        reach = REACH * (p.g * p.l / p.h + p.a * yaw_deceleration(p, share))
+        first = FreeWheelTurn.of(p, radius, q_start, q_rise, reach, alpha, share)
+        try:
+            steady, limit = predicted(p, first)
+        except RiseTooShort as e:
+            why = str(e)
+            continue
+        if not math.isfinite(steady.ext_liftoff):
+            raise ValueError("its inner wheel never unloads: nothing to judge")
+        end = end_factor * max(steady.ext_liftoff, steady.eq13_liftoff)
+        return dataclasses.replace(first, q_end=end), steady, limit
+    raise ValueError(why)

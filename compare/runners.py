@@ -92,8 +92,6 @@ FREE_WHEEL_RISE_FRACTION = 0.9
 # ... at this multiple of the ramps' quasi-static rate: nothing is judged before the rise, and
 # 5-ext along the manoeuvre carries the ramp's own accelerations (a slower ramp costs 4x the time)
 FREE_WHEEL_RAMP_FACTOR = 4.0
-FREE_WHEEL_HALVINGS = 8  # the support's share at the lift-off halved at most this often (0.1 -> 0.0004)
-FREE_WHEEL_REACH = 1.15  # the first pass runs this far beyond the lift-off's small-term-free value
 
 
 def ramp_for(p: Params, radius: float, rate_factor: float = 1.0, family: str = "boundary") -> RampPlan:
@@ -102,11 +100,11 @@ def ramp_for(p: Params, radius: float, rate_factor: float = 1.0, family: str = "
     ramp's own dV/dt: `compare.ramp.ramp_rate` times `rate_factor`, which the study varies to
     measure how far the onsets move with the rate). Family ``liftoff``: the ramp also tests eq. (13);
     ``free-wheel``: the free-wheel turn (`compare.free_wheel`), judged against its own predictions."""
-    steady = steady_onsets(p, radius)
     alpha = ramp_rate(p, radius) * rate_factor
     limit = turn_limit(p, radius, alpha)
     if family == "free-wheel":
         return _free_wheel_plan(p, radius, FREE_WHEEL_RAMP_FACTOR * alpha, limit)
+    steady = steady_onsets(p, radius)
     tested = [limit.VOmega, *([steady.ext_liftoff, steady.eq13_liftoff] if family == "liftoff" else [])]
     ends = [v for v in tested if math.isfinite(v)]
     if not ends:
@@ -116,29 +114,16 @@ def ramp_for(p: Params, radius: float, rate_factor: float = 1.0, family: str = "
 
 
 def _free_wheel_plan(p: Params, radius: float, alpha: float, steady_limit: TurnLimit) -> RampPlan:
-    """The free-wheel turn from the steady turn's quasi-static ramp, run to RAMP_END_FACTOR times its
-    predicted lift-off (the motion up to the lift-off does not depend on where it ends); its yaw
-    deceleration leaves the support `free_wheel.CASTER_SHARE` of its static load at the lift-off, or
-    that share halved (up to FREE_WHEEL_HALVINGS times) where the rise would not reach the lift-off."""
+    """The free-wheel turn (`free_wheel.build`) from the steady turn's quasi-static ramp, run to
+    RAMP_END_FACTOR times its predicted lift-off."""
     if not math.isfinite(steady_limit.VOmega):
         raise UserError(f"the steady turn on R = {radius} m holds up to {Q_MAX:g} m/s^2: no free-wheel turn from it")
-    q_start, q_rise = RAMP_START_FRACTION * steady_limit.VOmega, FREE_WHEEL_RISE_FRACTION * steady_limit.VOmega
-    why = ""
-    for k in range(FREE_WHEEL_HALVINGS + 1):
-        share = free_wheel.CASTER_SHARE / 2**k
-        # beyond the lift-off of 5-ext without its small terms, V Omega = g l / h - J1 w / (M a1) + a w
-        reach = FREE_WHEEL_REACH * (p.g * p.l / p.h + p.a * free_wheel.yaw_deceleration(p, share))
-        first = free_wheel.FreeWheelTurn.of(p, radius, q_start, q_rise, reach, alpha, share)
-        try:
-            steady, limit = free_wheel.predicted(p, first)
-        except ValueError as e:
-            why = str(e)
-            continue
-        if not math.isfinite(steady.ext_liftoff):
-            raise UserError(f"the free-wheel turn on R = {radius} m never unloads its inner wheel: nothing to judge")
-        end = RAMP_END_FACTOR * max(steady.ext_liftoff, steady.eq13_liftoff)
-        return RampPlan(dataclasses.replace(first, q_end=end), steady, limit)
-    raise UserError(f"free-wheel turn on R = {radius} m: {why}")
+    try:
+        turn, steady, limit = free_wheel.build(p, radius, RAMP_START_FRACTION * steady_limit.VOmega,
+                                               FREE_WHEEL_RISE_FRACTION * steady_limit.VOmega, alpha, RAMP_END_FACTOR)
+    except ValueError as e:
+        raise UserError(f"free-wheel turn on R = {radius} m: {e}") from None
+    return RampPlan(turn, steady, limit)
 
 
 @dataclass(frozen=True)

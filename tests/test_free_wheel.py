@@ -27,10 +27,8 @@ def _robot(**kw) -> Params:
     return Params().replace(h=boundaries.LIFTOFF_H_M, f=f, a=a, **kw)
 
 
-def _turn(p: Params, q_end: float | None = None) -> free_wheel.FreeWheelTurn:
-    plan = runners.ramp_for(p, 1.0, family="free-wheel")
-    return plan.ramp if q_end is None else free_wheel.FreeWheelTurn.of(
-        p, 1.0, plan.ramp.q_start, plan.ramp.q_rise, q_end, plan.ramp.alpha)
+def _turn(p: Params) -> free_wheel.FreeWheelTurn:
+    return runners.ramp_for(p, 1.0, family="free-wheel").ramp
 
 
 def test_inner_wheel_transmits_no_traction_after_the_blend():
@@ -49,12 +47,11 @@ def test_inner_wheel_transmits_no_traction_after_the_blend():
 def test_motion_is_its_own_derivative_and_starts_as_the_quasi_static_ramp():
     p = _robot()
     turn = _turn(p)
-    ramp = Ramp(turn.radius, turn.q_start, turn.q_rise, turn.alpha)
     t = np.linspace(0.0, turn.rise_s, 7)
-    for a, b in zip(turn.motion(t), ramp.motion(t), strict=True):
+    for a, b in zip(turn.motion(t), Ramp(turn.radius, turn.q_start, turn.q_rise, turn.alpha).motion(t), strict=True):
         assert np.allclose(a, b, rtol=1e-9, atol=1e-9)
     for t in np.linspace(0.1, turn.duration_s - 0.1, 9):
-        V0, Om0, Vd, Omd = turn.motion(t)
+        _, _, Vd, Omd = turn.motion(t)
         Vp, Omp, _, _ = turn.motion(t + FD_STEP_S)
         Vm, Omm, _, _ = turn.motion(t - FD_STEP_S)
         assert (Vp - Vm) / (2 * FD_STEP_S) == pytest.approx(Vd, abs=FD_ATOL)
