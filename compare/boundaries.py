@@ -24,14 +24,16 @@ entries of the same ramp.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
 
 from analytic.turn_limit import FirstSaturation, first_saturation
 from compare import observed, runners, variants
 from compare.inner_wheel import inner_wheel
+from compare.inner_wheel import on_window as inner_wheel_on
 from compare.points import RampPoint
 from compare.ramp import Ramp
 from compare.rows import EngineEntry, RampEvaluation, RampPredictions, RampRow
@@ -46,10 +48,10 @@ VERDICT_ENGINES = ("mujoco", "drake")  # the engines whose onsets are verdicts (
 # follows from its robot: compare.free_wheel)
 RATE_FAMILIES = ("boundary", "liftoff")
 LIFTOFF_FAMILIES = ("liftoff", "free-wheel")  # the families judged on eqs. (5), (13) at the inner wheel
-# the resolution variants (compare.variants) run on the resolution ramps (`plan`): the verdict engines'
-# contact variants on the same two ramps as "drake-sap" and on the free-wheel turn, the ramp rate
-# halved and doubled (MuJoCo) on those two and on the lift-off family's a = 0.02 m, f = 1 ramp; they
-# measure tolerance components (compare.resolution) and are not part of the rows
+# the resolution variants (compare.variants) run on every ramp: each verdict engine's contact
+# variants on each ramp it runs, MuJoCo's ramp at half and twice the rate on every ramp of a family
+# with a rate; they measure each question's own tolerance components (compare.resolution) and are
+# not part of the rows. A ramp's `resolution` flag now only marks where "drake-sap" is shown
 
 
 # the paper's sweeps (h = r, 0.375, 0.5 m; f = 0.4, 0.7; R = 0.5, 1, 2 m; the lift-off family's
@@ -74,7 +76,8 @@ FREE_WHEEL_A_F = (0.05, 1.5)
 @dataclass(frozen=True)
 class PlannedRamp(Record):
     """A ramp of the study's plan: its family, robot (the study's own, with the sweep's h, f, a)
-    and radius, whether Drake runs it and whether the resolution variants do."""
+    and radius, whether Drake runs it and whether Drake's "sap" approximation is shown on it
+    (``resolution``: the boundary family's h = r and tallest h on the robot's own floor)."""
 
     family: str
     p: Params
@@ -107,31 +110,42 @@ def plan(p: Params, quick: bool) -> list[PlannedRamp]:
 
 def engines_for(ramp: PlannedRamp) -> tuple[str, ...]:
     """Which engines run a ramp of `plan`: MuJoCo every ramp; Drake (about 7x MuJoCo's cost) the
-    middle radius's ramps and the lift-off family; Drake's other contact approximation ("sap") and
-    both engines' contact variants the boundary family's resolution ramps (h = r and the tallest h
-    on the robot's own floor, once each; the lift-off ramp that the rate variants also run is 3-6x
-    longer: Drake's half time step there would cost more than the rest of the study); both engines'
-    contact variants the free-wheel turn too (its lift-off's only resolution)."""
-    out = ["mujoco"]
+    middle radius's ramps and the lift-off family; each verdict engine's contact variants every ramp
+    it runs (each question's tolerance is its own case's, `compare.resolution.question_tolerances`);
+    Drake's other contact approximation ("sap") the boundary family's resolution ramps (h = r and
+    the tallest h on the robot's own floor, once each: shown, not judged)."""
+    out = ["mujoco", *variants.contact_of("mujoco")]
     if ramp.drake:
-        out.append("drake")
+        out += ["drake", *variants.contact_of("drake")]
         if ramp.family == "boundary" and ramp.resolution:
-            out += ["drake-sap", *variants.CONTACT]
-        elif ramp.family == "free-wheel":
-            out += list(variants.CONTACT)
+            out.append("drake-sap")
     return tuple(out)
+
+
+def case_names(ramps: Sequence[PlannedRamp]) -> list[str]:
+    """Each planned ramp's case: ``<family>-<NN>``, its 1-based index within its family (the same
+    for every robot, so that two studies' questions pair up; the values are the ramp's label)."""
+    seen: dict[str, int] = {}
+    out = []
+    for r in ramps:
+        seen[r.family] = seen.get(r.family, 0) + 1
+        out.append(f"{r.family}-{seen[r.family]:02d}")
+    return out
 
 
 def points(quick: bool, p: Params, engines: tuple[str, ...] | None = None) -> list[RampPoint]:
     """The study's ramps for robot `p`, one point per ramp and engine (`engines`: the same for every
-    ramp; default `engines_for` each, and the rate variants on the resolution ramps)."""
+    ramp; default `engines_for` each, and MuJoCo's ramp at the rate variants' rates on every ramp
+    whose family has a rate, `RATE_FAMILIES`)."""
     out = []
-    for rp in plan(p, quick):
+    ramps = plan(p, quick)
+    for rp, case in zip(ramps, case_names(ramps), strict=True):
         for e in engines or engines_for(rp):
             v = variants.of_run(e)
-            out.append(RampPoint(rp.family, rp.p, rp.radius_m, e, variant=v.label if v else None))
-        if engines is None and rp.resolution and rp.family in RATE_FAMILIES:
-            out += [RampPoint(rp.family, rp.p, rp.radius_m, v.engine, v.rate_factor, v.label) for v in variants.RATES]
+            out.append(RampPoint(rp.family, rp.p, rp.radius_m, e, variant=v.label if v else None, case=case))
+        if engines is None and rp.family in RATE_FAMILIES:
+            out += [RampPoint(rp.family, rp.p, rp.radius_m, v.engine, v.rate_factor, v.label, case=case)
+                    for v in variants.RATES]
     return out
 
 
@@ -158,11 +172,13 @@ def _predictions(p: Params, plan_: runners.RampPlan) -> RampPredictions:
 
 @dataclass(frozen=True)
 class ObservedRamp(Record):
-    """One ramp run in one engine and read: the run, its predictions and the engine's entry."""
+    """One ramp run in one engine and read: the run, its predictions, the engine's entry and its
+    inner-wheel errors (`compare.inner_wheel.error_frame`)."""
 
     result: RunResult
     pred: RampPredictions
     entry: EngineEntry
+    errors: pd.DataFrame
 
 
 def observe_ramp(point: RampPoint) -> ObservedRamp:
@@ -171,7 +187,8 @@ def observe_ramp(point: RampPoint) -> ObservedRamp:
     ran = runners.ramp(point)
     res = ran.result
     obs = observed.observe(res, ran.plan.ramp.radius)
-    return ObservedRamp(res, _predictions(point.p, ran.plan), EngineEntry(obs, inner_wheel(point.p, res, obs)))
+    inner, errors = inner_wheel(point.p, res, obs)
+    return ObservedRamp(res, _predictions(point.p, ran.plan), EngineEntry(obs, inner), errors)
 
 
 SERIES_RATE_HZ = 50.0  # the ramps' series are kept at this rate (the reports' plots and recordings)
@@ -185,23 +202,41 @@ def evaluate(point: RampPoint) -> RampEvaluation:
     step = max(1, int(round(len(res.t) / max(res.t[-1], 1e-9) / SERIES_RATE_HZ)))
     series = res.to_pandas()
     series = series[series["t_s"] <= t_end + 1e-12].iloc[::step].reset_index(drop=True)
-    return RampEvaluation(point, ran.pred, ran.entry, observed.onset_table(res, t_end), series)
+    return RampEvaluation(point, ran.pred, ran.entry, observed.onset_table(res, t_end), series, ran.errors)
 
 
 def merge(evaluations: Sequence[RampEvaluation]) -> list[RampRow]:
     """Join the evaluations of the same ramp (one per engine) into one row each, in the order of
     their first appearance; each entry names the file its series is written to
-    (``ramps/rampNN_<engine>.parquet``)."""
+    (``ramps/rampNN_<engine>.parquet``), and the verdict engines' inner-wheel errors are taken over
+    the window common to them (`common_window`)."""
     first: dict[tuple, RampEvaluation] = {}
     for ev in evaluations:
         first.setdefault(ev.point.key, ev)
     index = {k: i for i, k in enumerate(first)}
     engines: dict[tuple, dict[str, EngineEntry]] = {k: {} for k in first}
+    frames: dict[tuple, dict[str, pd.DataFrame]] = {k: {} for k in first}
     for ev in evaluations:
         k = ev.point.key
         engines[k][ev.point.engine] = ev.entry.replace(series_file=series_file(index[k], ev.point.engine))
-    return [RampRow(ev.point.family, ramp_label(ev.point.family, ev.pred), ev.pred, engines[k], k)
-            for k, ev in first.items()]
+        frames[k][ev.point.engine] = ev.errors
+    for k, by in engines.items():
+        window = common_window(by)
+        for e in set(by) & set(VERDICT_ENGINES):
+            if window is not None and frames[k][e] is not None:
+                by[e] = by[e].replace(inner=inner_wheel_on(by[e].inner, frames[k][e], *window))
+    return [RampRow(ev.point.family, ramp_label(ev.point.family, ev.pred), ev.pred, engines[k], k,
+                    ev.point.case or ramp_label(ev.point.family, ev.pred)) for k, ev in first.items()]
+
+
+def common_window(entries: Mapping[str, EngineEntry]) -> tuple[float, float] | None:
+    """The window (s) over which the verdict engines' inner-wheel loads are all trusted: from the
+    latest of their settle times to the earliest of their trusted ends (None without a verdict
+    engine)."""
+    inner = [entries[e].inner for e in VERDICT_ENGINES if e in entries and entries[e].inner.settle_s is not None]
+    if not inner:
+        return None
+    return max(i.settle_s for i in inner), min(i.inner_trusted_until_s for i in inner)
 
 
 def series_file(index: int, engine: str) -> str:

@@ -64,7 +64,10 @@ class DeltaPoint(Point):
 class RampPoint(Point):
     """A quasi-static turning ramp of robot `p` on `radius_m` in `engine` (`compare.runners.ramp`),
     at `rate_factor` times its rate; `variant`: the resolution variant it runs (`compare.variants`;
-    None: a verdict engine's own ramp); `shown`: the parameters a map row shows as its columns."""
+    None: a verdict engine's own ramp); `shown`: the parameters a map row shows as its columns;
+    `case`: the ramp's name in the study's questions, which does not depend on the robot's values
+    (``<family>-<NN>``: its family and its 1-based index in the family, `compare.boundaries.points`;
+    "" outside the study)."""
 
     KIND = "ramp"
     family: str
@@ -74,6 +77,7 @@ class RampPoint(Point):
     rate_factor: float = 1.0
     variant: str | None = None
     shown: tuple[str, ...] = ()
+    case: str = ""
 
     @property
     def key(self) -> tuple:

@@ -2,27 +2,30 @@
 when they should not matter. Every tolerance of a verdict is built here, from these components,
 by one rule (`combine`); none is computed from the residual of the criterion it judges.
 
-Components (`Component`; a tolerance is a `Tolerance`; summary.json ``tolerances``), every one
-measured, in the unit of the verdict it enters (`combine` refuses any other):
+Components (`Component`; a tolerance is a `Tolerance`; summary.json ``tolerances`` and each ramp
+entry's ``tolerances``), every one measured, in the unit of the verdict it enters (`combine`
+refuses any other), and each on the case it judges (`compare.case_tolerances` for the ramps):
 
 * contact model, per engine: MuJoCo's timestep halved and its contact time constant doubled
   ("mujoco-halfdt", "mujoco-soft"), Drake's time step halved and its contact stiffness doubled
-  ("drake-halfdt", "drake-stiff"; `runners.ENGINE_SETTINGS`), on the step-steer run (the normal
-  forces) and on two quasi-static ramps (the onsets of that engine's verdicts);
-* the ramp rate halved and doubled (MuJoCo, on the same ramps and a lift-off ramp): how far the
-  onsets move measures how quasi-static the ramps are;
+  ("drake-halfdt", "drake-stiff"; `runners.ENGINE_SETTINGS`), on each scenario run on which that
+  engine's eq. (5) is judged and on every ramp that engine runs;
+* the ramp rate halved and doubled (MuJoCo's ramp of the same case): how far predicted / observed
+  moves, the prediction recomputed at the variant's rate, measures how quasi-static the ramps are;
 * detector and pipeline: the onset detector's settings halved and doubled and the log rate halved
   on each ramp's own run (`compare.observed`); the Savitzky-Golay derivative window halved and
-  doubled and the log rate halved for the prediction of eq. (5) / 5-ext on the engine's own state;
+  doubled and the log rate halved for the prediction of eq. (5) / 5-ext on the engine's own state
+  (on a ramp also the settle threshold that starts its window: `compare.inner_wheel`);
 * the two engines' disagreement where physics leaves the solver no choice (static and straight
-  runs, `compare.tolerances.cross_engine`), in the agreement rule between engines.
+  runs, `compare.tolerances.cross_engine`), in the engines' agreement beside each outcome.
+
+A tolerance above its unit's ceiling (`CEILING`) makes its question ``unresolved``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -32,15 +35,20 @@ from robot.params import Params
 from robot.records import Record
 from robot.results import RunResult
 
-if TYPE_CHECKING:  # the ramps' records use this module's Tolerance
-    from compare.rows import EngineEntry, RampEvaluation, RampRow
-
 RULE = "sum"  # components add: each is a worst-case move of the compared quantity
 ONSET_UNIT = "1 (relative V|Omega|)"  # an onset ratio's tolerance: a relative move of V |Omega|
 LOAD_UNIT = "1 (of Ns)"  # eq. (5)'s tolerances: a normal force as a fraction of Ns
 WINDOW_FACTORS = (0.5, 2.0)  # the derivative window is halved and doubled
 LOG_DECIMATION = 2  # the log rate is halved: every second row
 SETTLE_S = 0.1  # s: the start transient left out, as in the eq. (5) metrics
+# the resolution ceiling, by unit: a question whose measured tolerance exceeds it reads "unresolved"
+# (this cross-check cannot resolve it here), never holds or fails. A ratio: 2 %, so that a gate which
+# flags any move beyond a question's tolerance sees every move of 2 % or more (a predicted onset 2 %
+# off is what separates the determinate limit, which holds to a few tenths of a percent, from a
+# formula that fails). A load: 1 % of Ns, below eq. (5)'s smallest failure on the scenario runs and
+# ramps (over 1 % of Ns) and above 5-ext's errors there (a few tenths of a percent): coarser than
+# that, the cross-check could not tell the two apart
+CEILING = {ONSET_UNIT: 0.02, LOAD_UNIT: 0.01}
 
 
 @dataclass(frozen=True)
@@ -142,35 +150,3 @@ def onset_log_rate_move(res: RunResult, q_onset: float) -> float | None:
         return None
     i = int(np.searchsorted(res["t_s"], e.t_s))
     return abs(abs(res["V_m_s"][i] * res["Omega_rad_s"][i]) / q_onset - 1.0)
-
-
-# the onset each variant moves, by the verdict tolerance it enters
-VARIANT_ONSETS: tuple[tuple[str, Callable[[EngineEntry], float | None]], ...] = (
-    ("onset", lambda e: e.obs.sliding_onset_VOmega),
-    ("liftoff_detected", lambda e: e.obs.liftoff_detected_VOmega),
-    ("liftoff_extrapolation", lambda e: e.inner.liftoff_extrapolated_VOmega))
-
-
-def variant_components(rows: Sequence[RampRow], runs: Sequence[RampEvaluation],
-                       engine: str) -> dict[str, list[Component]]:
-    """The common components of `engine`'s onset tolerances, by tolerance (``onset``,
-    ``liftoff_detected``, ``liftoff_extrapolation``): for each variant that enters them
-    (`compare.variants.entering`: its contact variants and the rate variants) the largest
-    relative move of that onset between the variant's reference engine's own ramp and the
-    variant's, over the ramps the variant ran (`runs`: the variants' evaluations)."""
-    by_key = {r.key: r for r in rows}
-    out: dict[str, list[Component]] = {name: [] for name, _ in VARIANT_ONSETS}
-    for v in variants.entering(engine):
-        for name, onset in VARIANT_ONSETS:
-            moves, where = [], []
-            for run in runs:
-                row = by_key.get(run.point.key)
-                base = row.engines.get(v.reference) if row is not None and run.point.variant == v.label else None
-                q0, q1 = (onset(base), onset(run.entry)) if base is not None else (None, None)
-                if q0 and q1:
-                    moves.append(abs(q1 / q0 - 1.0))
-                    where.append(row.label)
-            if moves:
-                out[name].append(component(v.component_name, max(moves),
-                                           f"{v.reference} vs {v.label} ramps ({', '.join(where)})"))
-    return out

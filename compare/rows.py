@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+import numpy as np
 import pandas as pd
 
 from compare.inner_wheel import InnerWheel
@@ -51,14 +52,63 @@ class RampPredictions(Record):
     ramp_duration_s: float
 
 
+# the families whose ramp is a dynamic manoeuvre: 13-ext is judged there on the motion each engine
+# executed (`compare.inner_wheel`), not on the planned one
+DYNAMIC_FAMILIES = ("free-wheel",)
+# the ramp questions that are ratios, (criterion, metric, what is observed): the predicted V |Omega|
+# (`predicted`) over the observed one (`observed`)
+RATIO_QUESTIONS = (("8", "onset_ratio", "sliding"), ("turn-limit", "onset_ratio", "sliding"),
+                   ("13", "onset_ratio", "liftoff"), ("13-ext", "onset_ratio", "liftoff"),
+                   ("13", "onset_ratio_extrapolated", "extrapolated"),
+                   ("13-ext", "onset_ratio_extrapolated", "extrapolated"))
+# the ramp questions that are load errors (criterion, metric), on the inner wheel of the lift-off families
+ERROR_QUESTIONS = (("5", "inner_N_max_over_Ns"), ("5-ext", "inner_N_max_over_Ns"))
+
+
+def question_name(criterion: str, metric: str) -> str:
+    """A ramp question's name in an entry's ``tolerances`` (``"<criterion> <metric>"``)."""
+    return f"{criterion} {metric}"
+
+
+def predicted(criterion: str, family: str, pred: RampPredictions, entry: EngineEntry) -> float | None:
+    """The V |Omega| (m/s^2) that `criterion` predicts for one engine's run of a ramp: its row's
+    prediction (`pred`: the run's own rate), and for 13-ext on a dynamic manoeuvre the one on the
+    motion the engine executed (`DYNAMIC_FAMILIES`)."""
+    if criterion == "13-ext" and family in DYNAMIC_FAMILIES:
+        return entry.inner.ext_liftoff_executed_VOmega
+    return {"8": pred.eq8_slip_VOmega, "turn-limit": pred.limit_VOmega, "13": pred.eq13_liftoff_VOmega,
+            "13-ext": pred.ext_liftoff_VOmega}[criterion]
+
+
+def observed(what: str, entry: EngineEntry) -> float | None:
+    """The V |Omega| (m/s^2) one engine's run shows for `what`: ``sliding`` its sliding onset (where
+    nothing lifted first), ``liftoff`` a wheel's real contact loss before any slid, ``extrapolated``
+    the trusted inner load extrapolated to zero."""
+    o = entry.obs
+    return {"sliding": o.sliding_onset_VOmega if o.slid_first else None, "liftoff": o.liftoff_VOmega,
+            "extrapolated": entry.inner.liftoff_extrapolated_VOmega}[what]
+
+
+def ratio(criterion: str, what: str, family: str, pred: RampPredictions, entry: EngineEntry) -> float | None:
+    """Predicted over observed V |Omega| (`predicted`, `observed`), None where either is missing."""
+    q, obs = predicted(criterion, family, pred, entry), observed(what, entry)
+    return float(q / obs) if q is not None and obs and np.isfinite(q) else None
+
+
 @dataclass(frozen=True)
 class RampTolerances(Record):
-    """One engine's measured tolerances on one ramp (relative V |Omega|, `compare.resolution`): of
-    its sliding onset, and where it has them, of its detected and its extrapolated lift-off."""
+    """One engine's measured tolerances on one ramp, by question (`question_name`): each its own
+    case's (`compare.resolution.question_tolerances`), in its question's unit."""
 
-    onset: Tolerance
-    liftoff_detected: Tolerance | None = None
-    liftoff_extrapolation: Tolerance | None = None
+    questions: Mapping[str, Tolerance]
+
+    def of(self, criterion: str, metric: str) -> Tolerance | None:
+        return self.questions.get(question_name(criterion, metric))
+
+    @property
+    def onset(self) -> Tolerance:
+        """The determinate limit's onset tolerance (a map row's and the envelope's ``onset_tolerance``)."""
+        return self.questions[question_name("turn-limit", "onset_ratio")]
 
 
 @dataclass(frozen=True)
@@ -73,27 +123,28 @@ class EngineEntry(Record):
 
     def to_dict(self) -> dict:
         t = self.tolerances
+        onset = t.of("turn-limit", "onset_ratio") if t else None
         return {**self.obs.to_dict(), **self.inner.to_dict(),
-                "onset_tolerance": t.onset.to_dict() if t else None,
-                "liftoff_detected_tolerance": t.liftoff_detected.to_dict() if t and t.liftoff_detected else None,
-                "liftoff_extrapolation_tolerance": (t.liftoff_extrapolation.to_dict()
-                                                    if t and t.liftoff_extrapolation else None),
+                "onset_tolerance": onset.to_dict() if onset else None,
+                "tolerances": {k: v.to_dict() for k, v in t.questions.items()} if t else None,
                 "series_file": self.series_file}
 
 
 @dataclass(frozen=True)
 class RampRow(Record):
-    """A ramp's row: its family, name (``label``: its questions' case), predictions and the engines'
-    entries; `key` is the ramp's identity (`compare.points.RampPoint.key`)."""
+    """A ramp's row: its family, its values for people (``label``), predictions and the engines'
+    entries; `key` is the ramp's identity (`compare.points.RampPoint.key`), `case` its questions'
+    case (`compare.points.RampPoint.case`: family and index, the same for every robot)."""
 
     family: str
     label: str
     pred: RampPredictions
     engines: Mapping[str, EngineEntry]
     key: tuple = field(default=(), repr=False)
+    case: str = ""
 
     def to_dict(self) -> dict:
-        return {"family": self.family, **self.pred.to_dict(), "label": self.label,
+        return {"family": self.family, "case": self.case or self.label, **self.pred.to_dict(), "label": self.label,
                 "engines": {e: entry.to_dict() for e, entry in self.engines.items()}}
 
 
@@ -101,10 +152,12 @@ class RampRow(Record):
 class RampEvaluation(Record):
     """One engine's ramp, as a worker returns it (`compare.boundaries.evaluate`): the point, the
     predictions, the engine's entry, its onset events (``onsets`` table) and a 50 Hz series, both
-    ending `compare.observed.POST_ONSET_S` after the onset."""
+    ending `compare.observed.POST_ONSET_S` after the onset, and its inner-wheel `errors` frame at
+    the full log rate (`compare.inner_wheel.error_frame`: the windows are set across engines)."""
 
     point: RampPoint
     pred: RampPredictions
     entry: EngineEntry
     onsets: pd.DataFrame
     series: pd.DataFrame
+    errors: pd.DataFrame | None = None

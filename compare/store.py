@@ -49,6 +49,7 @@ class MapRow(Record):
     sliding_onset_criterion: str | None = None
     slip_detected_VOmega_m_s2: float | None = None
     observed_until_VOmega_m_s2: float | None = None
+    liftoff_VOmega_m_s2: float | None = None
     limit_status: str | None = None
     eq8_status: str | None = None
     eq8_onset_ratio: float | None = None

@@ -38,7 +38,7 @@ from compare.executor import run_points
 from compare.folder import write_study
 from compare.points import DeltaPoint, RampPoint, RunPoint
 from compare.resolution import Tolerance
-from compare.rows import RampEvaluation, RampRow
+from compare.rows import RampEvaluation
 from compare.summary import Failure, Runs, StudySummary
 from compare.tolerances import cross_engine
 from robot.errors import UserError
@@ -47,12 +47,13 @@ from robot.results import RunResult
 
 # which models run which scenario: MuJoCo and the reduced model in both readings of eq. (3) the
 # paper's runs; Drake, the second engine, the runs the cross-engine tolerance (static, straight) and
-# eq. (5)'s step-steer check need (it costs about 7x MuJoCo)
+# eq. (5)'s step-steer check need (it costs about 7x MuJoCo); each engine's contact variants every
+# scenario on which that engine's eq. (5) is judged (each scenario's tolerance is its own)
 SCENARIO_MODELS = {
     "static": ("mujoco", "drake", "analytic"),
     "straight": ("mujoco", "drake"),
     "step-steer": ("mujoco", "drake", "analytic", "analytic-consistent", *variants.CONTACT),
-    "s-curve": ("mujoco", "analytic", "analytic-consistent"),
+    "s-curve": ("mujoco", "analytic", "analytic-consistent", *variants.contact_of("mujoco")),
 }
 MODELS = ("mujoco", "analytic", "analytic-consistent")  # the delta sweep's models
 ENGINES = verdicts.ENGINES
@@ -123,13 +124,14 @@ def _summarise(p: Params, robot: robot_study.RobotEntry, mode: str, by: Runs, de
     """What the study found (`StudySummary`), from the stages' results: the scenario runs `by`, the
     delta sweep's rows, the rows' own ramps and the resolution variants' ramps."""
     rows = boundaries.merge(ramps)
-    tolerances = measured_tolerances(p, by, rows, variant_runs)
-    rows = verdicts.with_tolerances(rows, tolerances)
+    tolerances = measured_tolerances(p, by)
+    rows = verdicts.with_tolerances(rows, ramps, variant_runs)
     checks = verdicts.scenario_checks(p, by, tolerances)
-    answers = verdicts.merged(checks.answers, verdicts.ramp_answers(rows, tolerances))
+    answers = verdicts.merged(checks.answers, verdicts.ramp_answers(rows))
     liftoff = next((r.pred for r in rows if r.family == "liftoff"), None)
+    qs = verdicts.questions(answers, tolerances.get("cross_engine"), verdicts.case_labels(rows))
     return StudySummary(
-        robot=robot, mode=mode, questions=tuple(verdicts.questions(answers, tolerances.get("cross_engine"))),
+        robot=robot, mode=mode, questions=tuple(qs),
         verdicts=tuple(verdicts.verdict_rows(answers)), boundaries=tuple(rows), checks=checks,
         delta_sweep=tuple(deltas), tolerances=tolerances,
         errata=tuple(errata(p, checks.gyroscopic, rows)),
@@ -137,25 +139,26 @@ def _summarise(p: Params, robot: robot_study.RobotEntry, mode: str, by: Runs, de
         extended_curves=extended_curves(p, rows), runs=by, scenarios=tuple(SCENARIO_MODELS), command=command)
 
 
-def measured_tolerances(p: Params, by: Runs, rows: Sequence[RampRow],
-                        variant_runs: Sequence[RampEvaluation]) -> dict[str, Tolerance]:
-    """summary.json ``tolerances``: every tolerance that is the same for all cases, from its measured
-    components (`compare.resolution`): ``cross_engine`` (the agreement rule between engines); per
-    verdict engine E (its ``engine`` field): ``eq5_rms_E``, ``eq5_max_E`` (fractions of Ns: E's
-    contact variants and the pipeline on E's step-steer run) and ``onset_E``,
-    ``liftoff_detected_E``, ``liftoff_extrapolation_E`` (relative V |Omega|: the components common
-    to every ramp of E, to which each ramp adds its own)."""
+def measured_tolerances(p: Params, by: Runs) -> dict[str, Tolerance]:
+    """summary.json ``tolerances``: the tolerances of the scenario runs, from their measured
+    components (`compare.resolution`): ``cross_engine`` (the agreement rule between engines) and, for
+    each scenario S on which verdict engine E judges eq. (5) (`verdicts.EQ5_SCENARIOS`),
+    ``eq5_rms_S_E`` and ``eq5_max_S_E`` (fractions of Ns: E's contact variants and the pipeline on
+    E's run of S itself; `verdicts.eq5_tolerance_name`). A ramp's tolerances are its own entry's
+    (`compare.case_tolerances`)."""
     out = {}
     if all((s, e) in by for s in ("static", "straight") for e in ENGINES):
         out["cross_engine"] = cross_engine(p, {e: by[("static", e)] for e in ENGINES},
                                            {e: by[("straight", e)] for e in ENGINES})
-    for engine in ENGINES:
-        base = by.get(("step-steer", engine))
-        if base is not None:
-            contact = {m: by[("step-steer", m)] for m in variants.contact_of(engine) if ("step-steer", m) in by}
+    for scenario in verdicts.EQ5_SCENARIOS:
+        for engine in ENGINES:
+            base = by.get((scenario, engine))
+            if base is None:
+                continue
+            contact = {m: by[(scenario, m)] for m in variants.contact_of(engine) if (scenario, m) in by}
             rms, mx = resolution.eq5_components(p, base, contact)
-            out[f"eq5_rms_{engine}"] = resolution.combine(rms, resolution.LOAD_UNIT, engine)
-            out[f"eq5_max_{engine}"] = resolution.combine(mx, resolution.LOAD_UNIT, engine)
-        for name, comps in resolution.variant_components(rows, variant_runs, engine).items():
-            out[f"{name}_{engine}"] = resolution.combine(comps, engine=engine)
+            out[verdicts.eq5_tolerance_name("rms", scenario, engine)] = resolution.combine(rms, resolution.LOAD_UNIT,
+                                                                                           engine)
+            out[verdicts.eq5_tolerance_name("max", scenario, engine)] = resolution.combine(mx, resolution.LOAD_UNIT,
+                                                                                           engine)
     return out

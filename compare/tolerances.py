@@ -8,16 +8,12 @@ This module measures the one that compares the engines with each other.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
+from compare.outcomes import Agreement, EngineAnswer
 from compare.resolution import LOAD_UNIT, ONSET_UNIT, Component, Tolerance
 from robot.params import Params
 from robot.results import RunResult
-
-if TYPE_CHECKING:
-    from compare.outcomes import EngineAnswer
 
 # ---- the cross-engine tolerance: measured, from the runs where physics leaves no freedom ----------
 CROSS_SETTLE_S = 0.1  # s: the start transient of the static and straight runs is left out
@@ -64,13 +60,15 @@ def agreement_bound(cross: Tolerance | None, unit: str) -> float:
     return 0.0
 
 
-def engines_agree(a: EngineAnswer, b: EngineAnswer, cross: Tolerance | None, unit: str) -> bool:
-    """Two engines' answers to the same question (`compare.outcomes.EngineAnswer`, both with a value)
-    agree when they pass or fail alike and their values differ by at most the engines' measured
-    disagreement (`agreement_bound`: as a fraction of Ns for loads, relative for a ratio) plus each
-    one's own resolution (its tolerance)."""
-    if a.passed != b.passed:
-        return False
+def engines_agree(a: EngineAnswer, b: EngineAnswer, cross: Tolerance | None, unit: str) -> Agreement:
+    """How far apart two engines' values of the same question are (`compare.outcomes.Agreement`):
+    the gap |a - b| against the engines' measured disagreement (`agreement_bound`: as a fraction of
+    Ns for loads, relative to the larger value for a ratio) plus each one's own resolution (its
+    tolerance). A finding beside the outcome, which comes from the statuses alone."""
     bound = agreement_bound(cross, unit)
     slack = bound if unit == LOAD_UNIT else bound * max(abs(a.value), abs(b.value))
-    return abs(a.value - b.value) <= slack + a.tolerance + b.tolerance
+    gap = abs(a.value - b.value)
+    allowance = slack + a.tolerance + b.tolerance
+    made_of = (f"the engines' measured disagreement {slack:.3g} + their tolerances {a.tolerance:.3g} and "
+               f"{b.tolerance:.3g}")
+    return Agreement(float(gap), float(allowance), bool(gap <= allowance), made_of)

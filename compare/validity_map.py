@@ -29,7 +29,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from compare import boundaries, map_grid, resolution, runners, verdicts
+from compare import boundaries, case_tolerances, map_grid, resolution, runners, verdicts
 from compare.costs import point_cost
 from compare.executor import Outcome, run_points
 from compare.points import RampPoint
@@ -51,7 +51,7 @@ def evaluate(point: RampPoint) -> MapRow:
     res, pred = ran.result, ran.pred
     # the map measures the detector's and the pipeline's components on every point; the contact and
     # ramp-rate components are measured by the study (summary.json tolerances.onset_common)
-    e = ran.entry.replace(tolerances=verdicts.ramp_tolerances(ran.entry, {}))
+    e = ran.entry.replace(tolerances=case_tolerances.own_tolerances(ran.entry))
     o = e.obs
     answers = verdicts.sliding_answers(pred, e, "", point.engine, "")
     status = {c: a[point.engine].status for (c, *_), a in answers.items()}
@@ -64,7 +64,8 @@ def evaluate(point: RampPoint) -> MapRow:
         sliding_onset_VOmega_m_s2=o.sliding_onset_VOmega, sliding_onset_kind=o.sliding_onset_kind,
         sliding_onset_wheel=o.sliding_onset_wheel, sliding_mode=o.sliding_mode,
         sliding_onset_criterion=o.sliding_onset_criterion, slip_detected_VOmega_m_s2=o.slip_detected_VOmega,
-        observed_until_VOmega_m_s2=o.observed_until_VOmega, limit_status=status.get("turn-limit"),
+        observed_until_VOmega_m_s2=o.observed_until_VOmega, liftoff_VOmega_m_s2=o.liftoff_VOmega,
+        limit_status=status.get("turn-limit"),
         eq8_status=status.get("8"), eq8_onset_ratio=boundaries.ratio(pred.eq8_slip_VOmega, q),
         limit_onset_ratio=boundaries.ratio(pred.limit_VOmega, q), onset_tolerance=e.tolerances.onset.value,
         binding_matches=boundaries.binding_matches(pred, o), eq5_inner_err_over_Ns=e.inner.inner_N_err_eq5_over_Ns,
@@ -176,9 +177,18 @@ def with_common_tolerance(table: pd.DataFrame, common: Mapping[str, Tolerance]) 
     for status, pred in (("limit_status", "limit_VOmega_m_s2"), ("eq8_status", "eq8_VOmega_m_s2")):
         t[status] = [None if pd.isna(r[pred]) or pd.isna(r["onset_tolerance"]) else verdicts.onset_status(
             r[pred], None if pd.isna(r["sliding_onset_VOmega_m_s2"]) else r["sliding_onset_VOmega_m_s2"],
-            r["observed_until_VOmega_m_s2"], r["sliding_onset_kind"] == "liftoff", r["onset_tolerance"])
+            r["observed_until_VOmega_m_s2"], _lifted_at(r), r["onset_tolerance"])
             for _, r in t.iterrows()]
     return t
+
+
+def _lifted_at(r: pd.Series) -> float | None:
+    """V |Omega| of a row's lift-off before any slide (a store written before it was kept: 0, so
+    that a lift-off reads as having come first)."""
+    if r["sliding_onset_kind"] != "liftoff":
+        return None
+    v = r.get("liftoff_VOmega_m_s2")
+    return 0.0 if v is None or pd.isna(v) else float(v)
 
 
 def _table(records: Sequence[tuple[RampPoint, StoredPoint]]) -> pd.DataFrame:

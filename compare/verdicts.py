@@ -14,12 +14,12 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from compare import boundaries, metrics, outcomes, resolution, variants
+from compare import boundaries, case_tolerances, metrics, outcomes, resolution
 from compare.metrics import ForceErrors, TrajectoryMetrics
 from compare.observed import Observation
-from compare.outcomes import EngineAnswer, judged
-from compare.resolution import LOAD_UNIT, ONSET_UNIT, Component, Tolerance
-from compare.rows import EngineEntry, RampPredictions, RampRow, RampTolerances
+from compare.outcomes import EngineAnswer, judged, shown
+from compare.resolution import LOAD_UNIT, ONSET_UNIT, Tolerance
+from compare.rows import EngineEntry, RampEvaluation, RampPredictions, RampRow, observed, predicted, question_name
 from compare.tolerances import engines_agree
 from robot.params import Params
 from robot.records import Record
@@ -149,9 +149,11 @@ def verdict_rows(answers: Answers) -> list[VerdictRow]:
             for (c, metric, case, unit), by in answers.items() for engine, a in by.items() if a.value is not None]
 
 
-def questions(answers: Answers, cross: Tolerance | None) -> list[outcomes.Question]:
-    """The questions with their outcomes; engines agree within the measured cross-engine bound."""
-    return outcomes.questions(answers, lambda a, b, unit: engines_agree(a, b, cross, unit))
+def questions(answers: Answers, cross: Tolerance | None, labels: Mapping[str, str] | None = None
+              ) -> list[outcomes.Question]:
+    """The questions with their outcomes, the engines' agreement within the measured cross-engine
+    bound beside each, and each case's label (`case_labels`)."""
+    return outcomes.questions(answers, lambda a, b, unit: engines_agree(a, b, cross, unit), labels)
 
 
 def _eq5(p: Params, scenario: str, m: RunResult, a: RunResult, engine: str,
@@ -160,21 +162,28 @@ def _eq5(p: Params, scenario: str, m: RunResult, a: RunResult, engine: str,
     tolerances are the measured ``eq5_rms`` and ``eq5_max``."""
     mask = m.t > SETTLE_S
     meas = (m["N1_N"], m["N2_N"])
-    rms, mx = tolerances[f"eq5_rms_{engine}"].value, tolerances[f"eq5_max_{engine}"].value
+    rms_name, max_name = eq5_tolerance_name("rms", scenario, engine), eq5_tolerance_name("max", scenario, engine)
+    rms, mx = tolerances[rms_name], tolerances[max_name]
     rows, answers = [], {}
     for eqn, label in (("5", "5"), ("5-ext", "5-ext")):
         err = metrics.force_errors(p, metrics.eq5_on_engine_state(p, m, label), meas, mask)
         rows.append(Eq5Row(scenario, engine, eqn, "engine_state", err))
         _add(answers, eqn, "N_rms_over_Ns", scenario, LOAD_UNIT, engine,
-            judged(err.N_rms_over_Ns, rms, tolerance_name=f"eq5_rms_{engine}"))
+             resolved(err.N_rms_over_Ns, rms, 0.0, tolerance_name=rms_name))
         _add(answers, eqn, "N_max_over_Ns", scenario, LOAD_UNIT, engine,
-            judged(err.N_max_over_Ns, mx, tolerance_name=f"eq5_max_{engine}"))
+             resolved(err.N_max_over_Ns, mx, 0.0, tolerance_name=max_name))
     run_pred = (metrics.on_grid(a, "N1_N", m.t), metrics.on_grid(a, "N2_N", m.t))
     err = metrics.force_errors(p, run_pred, meas, mask)
     rows.append(Eq5Row(scenario, engine, "5", "analytic_run", err))
     _add(answers, "5", "N_rms_over_Ns_run", scenario, LOAD_UNIT, engine,
-         judged(err.N_rms_over_Ns, rms, tolerance_name=f"eq5_rms_{engine}"))
+         resolved(err.N_rms_over_Ns, rms, 0.0, tolerance_name=rms_name))
     return rows, answers
+
+
+def eq5_tolerance_name(kind: str, scenario: str, engine: str) -> str:
+    """The name in summary.json ``tolerances`` of eq. (5)'s `kind` ("rms" or "max") tolerance on one
+    scenario run of one engine (measured on that run: `compare.study.measured_tolerances`)."""
+    return f"eq5_{kind}_{scenario}_{engine}"
 
 
 def eq5_on_state_table(p: Params, m: RunResult) -> pd.DataFrame:
@@ -203,112 +212,112 @@ def _gyroscopic(scenario: str, m: RunResult, a: RunResult, c: RunResult, x_stop:
     return rows
 
 
-COMMON_TOLERANCES = ("onset", "liftoff_detected", "liftoff_extrapolation")  # per verdict engine, by name
-
-
-def ramp_tolerances(entry: EngineEntry, common: Mapping[str, Sequence[Component]]) -> RampTolerances:
-    """One engine's tolerances on one ramp (relative V |Omega|, by `compare.resolution.combine`):
-    each onset's own components, measured on this run, and the engine's `common` ones (contact
-    variants, ramp rate; by tolerance name, `COMMON_TOLERANCES`). The sliding onset's own: the
-    detector's circle margin and sustain time halved or doubled and the log rate halved; the
-    detected lift-off's: its sustain time halved or doubled; the extrapolated lift-off's: the fit
-    window halved or doubled and the trusted margin doubled."""
-    o, inner = entry.obs, entry.inner
-    own = [resolution.component("detector: circle margin halved or doubled", o.sliding_onset_margin_spread or 0.0,
-                                "this run"),
-           resolution.component("detector: sustain time halved or doubled", o.sliding_onset_sustain_spread or 0.0,
-                                "this run"),
-           resolution.component("pipeline: log rate halved", o.sliding_onset_log_rate_move or 0.0, "this run")]
-    onset = resolution.combine((own if o.slid_first else []) + list(common.get("onset", ())))
-    detected = extrapolated = None
-    if o.liftoff_detected_VOmega is not None:
-        detected = resolution.combine([resolution.component(
-            "detector: lift-off sustain time halved or doubled", o.liftoff_detected_sustain_spread or 0.0,
-            "this run"), *common.get("liftoff_detected", ())])
-    if inner.liftoff_extrapolated_VOmega is not None:
-        extrapolated = resolution.combine([
-            resolution.component("fit window halved or doubled", inner.liftoff_fit_spread, "this run"),
-            resolution.component("trusted margin doubled", inner.liftoff_margin_spread, "this run"),
-            *common.get("liftoff_extrapolation", ())])
-    return RampTolerances(onset, detected, extrapolated)
-
-
-def _entering(family: str, components: Sequence[Component]) -> list[Component]:
-    """The common components that enter a ramp of `family`: on a family without a ramp rate
-    (`boundaries.RATE_FAMILIES`), not the rate variants' (measured on other manoeuvres)."""
-    rate_names = {v.component_name for v in variants.RATES}
-    return [c for c in components if family in boundaries.RATE_FAMILIES or c.name not in rate_names]
-
-
-def with_tolerances(rows: Sequence[RampRow], tolerances: Tolerances) -> list[RampRow]:
-    """The rows with each verdict engine's entry carrying its measured tolerances (`ramp_tolerances`,
-    with the engine's common components ``<name>_<engine>`` of `tolerances`)."""
+def with_tolerances(rows: Sequence[RampRow], ramps: Sequence[RampEvaluation],
+                    variant_runs: Sequence[RampEvaluation]) -> list[RampRow]:
+    """The rows with each verdict engine's entry carrying its tolerances, each question's its own
+    case's (`compare.case_tolerances.question_tolerances`; `ramps`: the rows' own evaluations, for
+    their inner-wheel error frames; `variant_runs`: the resolution variants')."""
+    frames = {(ev.point.key, ev.point.engine): ev.errors for ev in ramps}
     out = []
     for r in rows:
         engines = dict(r.engines)
+        base = {e: frames.get((r.key, e)) for e in engines}
         for engine in set(engines) & set(boundaries.VERDICT_ENGINES):
-            common = {n: _entering(r.family, tolerances[f"{n}_{engine}"].components) for n in COMMON_TOLERANCES}
-            engines[engine] = engines[engine].replace(tolerances=ramp_tolerances(engines[engine], common))
+            engines[engine] = engines[engine].replace(
+                tolerances=case_tolerances.question_tolerances(r, engine, base, variant_runs))
         out.append(r.replace(engines=engines))
     return out
 
 
-def ramp_answers(rows: Sequence[RampRow], tolerances: Tolerances) -> Answers:
+def case_labels(rows: Sequence[RampRow]) -> dict[str, str]:
+    """Each ramp case's label: its values for people (`compare.boundaries.ramp_label`)."""
+    return {r.case: r.label for r in rows}
+
+
+def ramp_answers(rows: Sequence[RampRow]) -> Answers:
     """Per ramp and verdict engine (rows from `with_tolerances`): eq. (8) and the determinate limit
     against the sliding onset, the limit's binding constraint against the observed mode, and on the
-    lift-off family eq. (5), 5-ext on the inner wheel's trusted load and eqs. (13), 13-ext against a
+    lift-off families eq. (5), 5-ext on the inner wheel's trusted load and eqs. (13), 13-ext against a
     real lift-off and the extrapolated one."""
     parts: list[Answers] = []
     for i, r in enumerate(rows):
         for engine, e in r.engines.items():
             if engine not in boundaries.VERDICT_ENGINES:
                 continue
-            at = f"boundaries[{i}].engines.{engine}"
-            parts.append(sliding_answers(r.pred, e, r.label, engine, at))
+            at = f"boundaries[{i}].engines.{engine}.tolerances"
+            parts.append(sliding_answers(r.pred, e, r.case, engine, at, r.family))
             match = boundaries.binding_matches(r.pred, e.obs)
             if match is not None:
                 o = e.obs
                 why = "" if match else (f"observed {o.sliding_onset_criterion} (wheel {o.sliding_onset_wheel}), "
                                         f"predicted {r.pred.limit_binding}")
-                parts.append({("turn-limit", "binding_matches", r.label, "1 (1 = yes)"):
-                              {engine: judged(float(match), 0.0, match, why, "exact")}})
+                parts.append({("turn-limit", "binding_matches", r.case, "1 (1 = yes)"):
+                              {engine: judged(float(match), 0.0, 1.0, match, why, "exact")}})
             if r.family in boundaries.LIFTOFF_FAMILIES:
-                parts.append(liftoff_answers(r.pred, e, r.label, engine, at, tolerances[f"eq5_max_{engine}"]))
+                parts.append(liftoff_answers(r.pred, e, r.case, engine, at, r.family))
     return merged(*parts)
 
 
-def onset_status(pred: float, obs: float | None, until: float, lifted_first: bool, tol: float) -> str:
+def resolved(value: float, tol: Tolerance, reference: float, passed: bool | None = None, detail: str = "",
+             tolerance_name: str = "", margin: float | None = None) -> EngineAnswer:
+    """A measured answer (`compare.outcomes.judged`), or ``unresolved`` where its tolerance exceeds
+    the resolution ceiling of its unit (`compare.resolution.CEILING`): the detail names the tolerance
+    and its largest component."""
+    ceiling = resolution.CEILING.get(tol.unit)
+    if ceiling is not None and tol.value > ceiling:
+        big = max(tol.components, key=lambda c: c.value)
+        why = (f"tolerance {shown(tol.value, tol.unit)} exceeds the ceiling {shown(ceiling, tol.unit)} (largest "
+               f"component: {big.name}, {shown(big.value, tol.unit)}, {big.source})")
+        return EngineAnswer("unresolved", float(value), tol.value, f"{detail}; {why}" if detail else why,
+                            tolerance_name, margin, reference)
+    return judged(value, tol.value, reference, passed, detail, tolerance_name, margin)
+
+
+def onset_status(pred: float, obs: float | None, until: float, lifted_at: float | None, tol: float) -> str:
     """The status of a predicted sliding onset `pred` (V |Omega|) against the observed one `obs`:
-    preempted where a wheel really lifted first, holds or fails by the ratio's distance from 1
-    against `tol`; without an onset, fails where the robot held the turn beyond the prediction up to
-    the ramp's end `until`, else censored."""
-    if lifted_first:
-        return "preempted"
+    preempted where a wheel really lifted (at `lifted_at`) before the predicted onset; holds or fails
+    by the ratio's distance from 1 against `tol`; without an onset, fails where the robot held the
+    turn beyond the prediction (up to its lift-off, or the ramp's end `until`), else censored."""
+    if lifted_at is not None:
+        if lifted_at < pred:
+            return "preempted"
+        return "fails" if pred / lifted_at < 1 - tol else "unresolved"
     if obs is not None:
         return "holds" if abs(pred / obs - 1) <= tol else "fails"
     return "fails" if pred / until < 1 - tol else "censored"
 
 
-def sliding_answers(pred: RampPredictions, e: EngineEntry, case: str, engine: str, at: str) -> Answers:
+def sliding_answers(pred: RampPredictions, e: EngineEntry, case: str, engine: str, at: str,
+                    family: str = "boundary") -> Answers:
     """Eq. (8) and the determinate limit against the engine's sliding onset (`e` with its tolerances;
-    `at`: where its tolerance is written)."""
+    `at`: where its tolerances are written)."""
     answers: Answers = {}
     o: Observation = e.obs
     obs, until = o.sliding_onset_VOmega, o.observed_until_VOmega
-    tol = e.tolerances.onset.value
+    lifted_at = o.liftoff_VOmega if o.lifted_first else None
     for eqn, q in (("8", pred.eq8_slip_VOmega), ("turn-limit", pred.limit_VOmega)):
         if q is None:
             continue
-        status = onset_status(q, obs, until, o.lifted_first, tol)
+        tol = e.tolerances.of(eqn, "onset_ratio") or e.tolerances.onset
+        name = f"{at}.{question_name(eqn, 'onset_ratio')}"
+        status = onset_status(q, obs if lifted_at is None else None, until, lifted_at, tol.value)
         if status == "preempted":
             ans = EngineAnswer("preempted", detail=f"wheel {o.liftoff_wheel} lost its contact at V|Omega| = "
-                               f"{o.liftoff_VOmega:.4g} m/s^2 before any wheel slid", margin=o.liftoff_VOmega / q)
+                               f"{lifted_at:.4g} m/s^2 before any wheel slid", margin=lifted_at / q)
+        elif lifted_at is not None:  # the robot held the turn past the prediction, then lifted a wheel
+            ans = resolved(q / lifted_at, tol, 1.0, status == "holds", f"held the turn without sliding up to the "
+                           f"lift-off of wheel {o.liftoff_wheel} at V|Omega| = {lifted_at:.4g} m/s^2, "
+                           f"{lifted_at / q:.3f}x the prediction (late; the ratio is an upper bound)", name,
+                           lifted_at / q)
+            if status == "unresolved" and ans.status != "unresolved":
+                ans = EngineAnswer("unresolved", ans.value, ans.tolerance, ans.detail + "; within the tolerance "
+                                   "of the lift-off that ended the turn", name, ans.margin, 1.0)
         elif obs is not None:
-            ans = judged(q / obs, tol, status == "holds", f"slid ({o.sliding_onset_criterion}) at "
-                         f"V|Omega| = {obs:.4g} m/s^2", f"{at}.onset_tolerance")
+            ans = resolved(q / obs, tol, 1.0, None, f"slid ({o.sliding_onset_criterion}) at V|Omega| = {obs:.4g} "
+                           "m/s^2", name)
         elif status == "fails":  # the robot held the turn beyond the prediction
-            ans = judged(q / until, tol, False, f"held the turn without sliding up to V|Omega| = {until:.4g} "
-                         f"m/s^2, where the ramp ended (the ratio is an upper bound)", f"{at}.onset_tolerance")
+            ans = resolved(q / until, tol, 1.0, False, f"held the turn without sliding up to V|Omega| = {until:.4g} "
+                           f"m/s^2, where the ramp ended (the ratio is an upper bound)", name, until / q)
         else:
             ans = EngineAnswer("censored", detail=f"the ramp ended at V|Omega| = {until:.4g} m/s^2 without a sliding "
                                f"onset, before the predicted {q:.4g} m/s^2")
@@ -317,31 +326,44 @@ def sliding_answers(pred: RampPredictions, e: EngineEntry, case: str, engine: st
 
 
 def liftoff_answers(pred: RampPredictions, e: EngineEntry, case: str, engine: str, at: str,
-                    eq5_max: Tolerance) -> Answers:
-    """Eq. (5) and 5-ext on the inner wheel's trusted load; eqs. (13) and 13-ext against a real
-    lift-off and the extrapolated one, preempted where the robot slid first."""
+                    family: str = "liftoff") -> Answers:
+    """Eq. (5) and 5-ext on the inner wheel's trusted load (over the window common to the engines);
+    eqs. (13) and 13-ext against a real lift-off (preempted where the robot slid before the
+    predicted lift-off; failed, late, where it went past it without one) and against the
+    extrapolated one wherever the fit exists. On a dynamic manoeuvre 13-ext is the one on the
+    motion the engine executed (`compare.rows.predicted`)."""
     o, inner, tols = e.obs, e.inner, e.tolerances
     answers: Answers = {}
     for eqn, err in (("5", inner.inner_N_err_eq5_over_Ns), ("5-ext", inner.inner_N_err_ext_over_Ns)):
-        if err is not None:
+        tol = tols.of(eqn, "inner_N_max_over_Ns")
+        if err is not None and tol is not None:
+            w = inner.window_s
             _add(answers, eqn, "inner_N_max_over_Ns", case, LOAD_UNIT, engine,
-                judged(err, eq5_max.value, tolerance_name=f"eq5_max_{engine}"))
+                 resolved(err, tol, 0.0, detail=f"over t = {w[0]:.3g} to {w[1]:.3g} s (common to the engines)",
+                          tolerance_name=f"{at}.{question_name(eqn, 'inner_N_max_over_Ns')}"))
     slide = o.sliding_onset_VOmega if o.slid_first else None
-    for metric, obs, tol, tol_key in (
-            ("onset_ratio", o.liftoff_VOmega, tols.liftoff_detected, "liftoff_detected_tolerance"),
-            ("onset_ratio_extrapolated", inner.liftoff_extrapolated_VOmega, tols.liftoff_extrapolation,
-             "liftoff_extrapolation_tolerance")):
-        for eqn, q in (("13", pred.eq13_liftoff_VOmega), ("13-ext", pred.ext_liftoff_VOmega)):
-            if q is None:
-                continue
-            if slide is not None:
-                extra = f"; the trusted load extrapolates to zero at {obs:.4g} m/s^2" if obs is not None else ""
+    for eqn in ("13", "13-ext"):
+        q = predicted(eqn, family, pred, e)
+        if q is None:
+            continue
+        for metric, what in (("onset_ratio", "liftoff"), ("onset_ratio_extrapolated", "extrapolated")):
+            obs, tol = observed(what, e), tols.of(eqn, metric)
+            name = f"{at}.{question_name(eqn, metric)}"
+            if obs is not None and tol is not None:
+                seen = "lift-off" if what == "liftoff" else "the trusted load extrapolates to zero"
+                ans = resolved(q / obs, tol, 1.0, None, f"{seen} at V|Omega| = {obs:.4g} m/s^2", name)
+            elif slide is not None and slide < q:
                 ans = EngineAnswer("preempted", detail=f"the robot slid ({o.sliding_onset_criterion}) at "
-                                   f"V|Omega| = {slide:.4g} m/s^2, {slide / q:.3f}x the predicted lift-off{extra}",
+                                   f"V|Omega| = {slide:.4g} m/s^2, {slide / q:.3f}x the predicted lift-off",
                                    margin=slide / q)
-            elif obs is not None and tol is not None:
-                ans = judged(q / obs, tol.value, abs(q / obs - 1) <= tol.value, f"lift-off at V|Omega| = {obs:.4g} "
-                             "m/s^2", f"{at}.{tol_key}")
+            elif slide is not None:  # went past the predicted lift-off without one, then slid
+                tol = tols.of("turn-limit", "onset_ratio") or tols.onset
+                late = (f"no lift-off up to the sliding onset at V|Omega| = {slide:.4g} m/s^2, {slide / q:.3f}x the "
+                        "predicted lift-off (late; the ratio is an upper bound)")
+                ans = resolved(q / slide, tol, 1.0, False, late, name, slide / q)
+                if ans.status == "fails" and q / slide >= 1 - tol.value:  # it slid at the lift-off, to resolution
+                    ans = EngineAnswer("unresolved", ans.value, ans.tolerance, late + "; within the tolerance of the "
+                                       "sliding onset that ended the ramp", name, ans.margin, 1.0)
             else:
                 ans = EngineAnswer("censored", detail=f"the ramp ended at V|Omega| = {o.observed_until_VOmega:.4g} "
                                    "m/s^2 without a lift-off or a sliding onset")

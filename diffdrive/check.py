@@ -1,9 +1,12 @@
 """`diffdrive check STUDY (--baseline OLD_STUDY | --expect FILE.toml) [--junit FILE.xml] [--summary FILE.md]`:
 agreement as a CI gate (`compare.gate`, `reports.gate`; docs/ci.md).
 
-Exit status: 0 when no question regressed or broke an expectation, 1 when one did (each listed with
-both numbers), 2 for bad input (a folder that is not a study, studies of different robots or
-settings without --allow-different, an unknown name in the expectations).
+Prints (stderr) each failed question with both numbers, those whose outcome changed first, then each
+new question, then one count line. Exit status: 0 when no question regressed or broke an
+expectation, 1 when one did, 2 for bad input, in one line (a folder that is not a study, studies of
+different robots or settings without --allow-different, an unknown name, outcome or unit in the
+expectations, min above max, a bound whose unit does not fit a question it selects, a selector that
+matches nothing).
 """
 
 # Only the standard library at module level (the CLI's start-up stays fast).
@@ -22,13 +25,16 @@ def add_parser(sub) -> None:
     sp.add_argument("study", metavar="STUDY", help="the study folder to check (what `diffdrive study` wrote)")
     how = sp.add_mutually_exclusive_group(required=True)
     how.add_argument("--baseline", metavar="OLD_STUDY",
-                     help="a study folder to compare with: a worse outcome, a missing question or a value moved "
-                          "beyond its measured tolerance fails (required: this or --expect)")
+                     help="a study folder to compare with: a worse outcome, a removed question, a value moved "
+                          "beyond its measured tolerance or one that became none or appeared fails (required: "
+                          "this or --expect)")
     how.add_argument("--expect", metavar="FILE.toml",
                      help="your acceptance bounds: [[expect]] tables with criterion/metric/case patterns and "
-                          "outcome, max, min or within (docs/ci.md; required: this or --baseline)")
+                          "outcome, max, min or within, in the report's unit (%% of Ns for loads) unless a unit is "
+                          "given (docs/ci.md; required: this or --baseline)")
     sp.add_argument("--allow-different", action="store_true",
-                    help="compare studies of different robots or settings (default: refuse)")
+                    help="compare studies of different robots or settings, pairing questions by criterion, metric "
+                         "and case; new and removed questions are listed (default: refuse)")
     sp.add_argument("--junit", metavar="FILE.xml",
                     help="also write JUnit XML, one test case per question (default: none)")
     sp.add_argument("--summary", metavar="FILE.md",
@@ -56,7 +62,7 @@ def _write(path: str, text: str, append: bool = False) -> None:
 def cmd_check(args) -> int:
     from compare import gate
     from diffdrive.checks import check_output_file
-    from reports.gate import junit_xml, markdown
+    from reports.gate import count_line, junit_xml, markdown, question
 
     for path, kind, option in ((args.junit, "junit", "--junit"), (args.summary, "check-summary", "--summary")):
         if path is not None:
@@ -76,9 +82,18 @@ def cmd_check(args) -> int:
         _write(args.summary, text)
     if os.environ.get("GITHUB_STEP_SUMMARY"):
         _write(os.environ["GITHUB_STEP_SUMMARY"], text + "\n", append=True)
-    failed = result.failed
-    for c in failed:
+    cases = data["cases"]
+    for c in result.failed:  # those whose outcome changed first
         print(f"FAIL {c.name}: {'; '.join(c.reasons)}", file=sys.stderr)
-    print(f"diffdrive check: {len(result.cases) - len(failed)} of {len(result.cases)} questions passed against "
-          f"{reference}" + (f", {len(failed)} failed" if failed else ""), file=sys.stderr)
-    return 1 if failed else 0
+    for c in cases:
+        if c["passed"] and c["was"]:
+            print(f"CHANGED {question(c)}: {next(n for n in c['notes'] if n.startswith('outcome'))}", file=sys.stderr)
+    for c in cases:
+        if c["change"] == "new":
+            print(f"NEW {question(c)}: {c['outcome']} (not in the baseline)", file=sys.stderr)
+    relabelled = sum(any(n.startswith("label changed") for n in c["notes"]) for c in cases)
+    if relabelled:
+        print(f"NOTE {relabelled} question(s) have another label (their cases' values) than in the baseline "
+              "(listed in the summary)", file=sys.stderr)
+    print(f"diffdrive check against {reference}: {count_line(data)}", file=sys.stderr)
+    return 1 if result.failed else 0

@@ -1,0 +1,113 @@
+"""Each question's tolerance on a ramp, measured on that question's own quantity and on its own
+case (`question_tolerances`): never the move of an observation alone where the prediction moves with
+the variant, never another case's extreme.
+
+A ratio's component is the move of predicted / observed between a run and its variant, with the
+prediction recomputed for the variant (`compare.rows.ratio`); a load error's is the move of the
+error over the row's window. The components a run measures on itself (the detector's and the
+pipeline's) are relative moves of its observation, which no prediction depends on.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import pandas as pd
+
+from compare import boundaries, inner_wheel, variants
+from compare.resolution import LOAD_UNIT, ONSET_UNIT, Component, Tolerance, combine, component
+from compare.rows import (
+    ERROR_QUESTIONS,
+    RATIO_QUESTIONS,
+    EngineEntry,
+    RampEvaluation,
+    RampPredictions,
+    RampRow,
+    RampTolerances,
+    question_name,
+    ratio,
+)
+
+ERROR_FIELDS = {"5": "inner_N_err_eq5_over_Ns", "5-ext": "inner_N_err_ext_over_Ns"}  # compare.inner_wheel.InnerWheel
+
+
+def own_components(what: str, entry: EngineEntry) -> list[Component]:
+    """The components one run measures on itself for an observation `what` (`compare.rows.observed`),
+    relative moves of it (the prediction does not depend on them): the sliding onset's detector
+    circle margin and sustain time halved or doubled and the log rate halved; the detected
+    lift-off's sustain time halved or doubled; the extrapolated lift-off's fit window halved or
+    doubled and its trusted margin doubled."""
+    o, inner = entry.obs, entry.inner
+    parts = {"sliding": (("detector: circle margin halved or doubled", o.sliding_onset_margin_spread),
+                         ("detector: sustain time halved or doubled", o.sliding_onset_sustain_spread),
+                         ("pipeline: log rate halved", o.sliding_onset_log_rate_move)),
+             "liftoff": (("detector: lift-off sustain time halved or doubled", o.liftoff_detected_sustain_spread),),
+             "extrapolated": (("fit window halved or doubled", inner.liftoff_fit_spread),
+                              ("trusted margin doubled", inner.liftoff_margin_spread))}[what]
+    return [component(name, value or 0.0, "this run") for name, value in parts]
+
+
+def _variant_window(entry: EngineEntry, window: tuple[float, float]) -> tuple[float, float]:
+    """The variant's own window inside the row's (its settle and trusted end may differ)."""
+    start, end = window
+    return max(start, entry.inner.settle_s or start), min(end, entry.inner.inner_trusted_until_s or end)
+
+
+def question_tolerances(row: RampRow, engine: str, base_frames: Mapping[str, pd.DataFrame | None],
+                        runs: Sequence[RampEvaluation]) -> RampTolerances:
+    """`engine`'s tolerance for each question of ramp `row`, each measured on that question's own
+    quantity and on this case alone (`combine`):
+
+    * its own components (`own_components`, `compare.inner_wheel.window_moves`);
+    * for each variant that enters `engine`'s tolerances (`compare.variants.entering`: its contact
+      variants, and MuJoCo's ramp at half and twice the rate, on families with a rate) that ran this
+      ramp (`runs`: the variants' evaluations): the move of the question's value between the
+      variant's reference engine's run and the variant's, with the prediction recomputed for the
+      variant (`compare.rows.ratio`: its rate, and on a dynamic manoeuvre the motion it executed);
+      for a load error, the error's move over the row's window.
+
+    `base_frames`: the verdict engines' inner-wheel error frames of this ramp (by engine)."""
+    entry = row.engines[engine]
+    mine = [r for r in runs if r.point.key == row.key and r.point.variant is not None]
+    out: dict[str, Tolerance] = {}
+    rate_family = row.family in boundaries.RATE_FAMILIES
+    entering = [v for v in variants.entering(engine) if v.kind == "contact" or rate_family]
+    for criterion, metric, what in RATIO_QUESTIONS:
+        if ratio(criterion, what, row.family, row.pred, entry) is None:
+            continue
+        comps = own_components(what, entry)
+        for v in entering:
+            ref = row.engines.get(v.reference)
+            r0 = ratio(criterion, what, row.family, row.pred, ref) if ref is not None else None
+            for run in (r for r in mine if r.point.variant == v.label):
+                r1 = ratio(criterion, what, row.family, run.pred, run.entry)
+                moved = abs(r1 / r0 - 1.0) if r0 and r1 else 0.0
+                note = "" if r0 and r1 else " (no such event in the variant: no move placed)"
+                comps.append(component(v.component_name, moved, f"{v.reference} vs {v.label}, this case{note}"))
+        out[question_name(criterion, metric)] = combine(comps, ONSET_UNIT, engine)
+    if row.family in boundaries.LIFTOFF_FAMILIES and entry.inner.window_s is not None:
+        for criterion, metric in ERROR_QUESTIONS:
+            value = getattr(entry.inner, ERROR_FIELDS[criterion])
+            if value is None:
+                continue
+            frame = base_frames.get(engine)
+            moves = inner_wheel.window_moves(entry.inner, frame, criterion) if frame is not None else {}
+            comps = [component(n, x, "this run", LOAD_UNIT) for n, x in moves.items()]
+            for v in (v for v in entering if v.kind == "contact"):
+                for run in (r for r in mine if r.point.variant == v.label and r.errors is not None):
+                    start, end = _variant_window(run.entry, entry.inner.window_s)
+                    moved = inner_wheel.largest(run.errors, f"err_{criterion}", start, end)
+                    comps.append(component(v.component_name, abs(moved - value) if moved is not None else 0.0,
+                                           f"{engine} vs {v.label}, this case, over the row's window", LOAD_UNIT))
+            out[question_name(criterion, metric)] = combine(comps, LOAD_UNIT, engine)
+    return RampTolerances(out)
+
+
+def own_tolerances(entry: EngineEntry, family: str = "boundary", pred: RampPredictions | None = None) -> RampTolerances:
+    """The tolerances one run measures on itself alone (`own_components`; no variant ran): what a
+    map point has (`compare.validity_map`)."""
+    out = {}
+    for criterion, metric, what in RATIO_QUESTIONS:
+        if what == "sliding" or (pred is not None and ratio(criterion, what, family, pred, entry) is not None):
+            out[question_name(criterion, metric)] = combine(own_components(what, entry), ONSET_UNIT)
+    return RampTolerances(out)
