@@ -24,6 +24,7 @@ from compare.rows import (
     RampPredictions,
     RampRow,
     RampTolerances,
+    ending,
     question_name,
     ratio,
 )
@@ -33,12 +34,13 @@ ERROR_FIELDS = {"5": "inner_N_err_eq5_over_Ns", "5-ext": "inner_N_err_ext_over_N
 
 def own_components(what: str, entry: EngineEntry) -> list[Component]:
     """The components one run measures on itself for an observation `what` (`compare.rows.observed`),
-    relative moves of it (the prediction does not depend on them): the sliding onset's detector
-    circle margin and sustain time halved or doubled and the log rate halved; the detected
+    relative moves of it (the prediction does not depend on them): none for the ramp's end; the
+    sliding onset's detector circle margin and sustain time halved or doubled and the log rate
+    halved; the detected
     lift-off's sustain time halved or doubled; the extrapolated lift-off's fit window halved or
     doubled and its trusted margin doubled."""
     o, inner = entry.obs, entry.inner
-    parts = {"sliding": (("detector: circle margin halved or doubled", o.sliding_onset_margin_spread),
+    parts = {"until": (), "sliding": (("detector: circle margin halved or doubled", o.sliding_onset_margin_spread),
                          ("detector: sustain time halved or doubled", o.sliding_onset_sustain_spread),
                          ("pipeline: log rate halved", o.sliding_onset_log_rate_move)),
              "liftoff": (("detector: lift-off sustain time halved or doubled", o.liftoff_detected_sustain_spread),),
@@ -75,7 +77,7 @@ def question_tolerances(row: RampRow, engine: str, base_frames: Mapping[str, pd.
     for criterion, metric, what in RATIO_QUESTIONS:
         if ratio(criterion, what, row.family, row.pred, entry) is None:
             continue
-        comps = own_components(what, entry)
+        comps = own_components(ending(what, entry), entry)
         for v in entering:
             ref = row.engines.get(v.reference)
             r0 = ratio(criterion, what, row.family, row.pred, ref) if ref is not None else None
@@ -109,5 +111,5 @@ def own_tolerances(entry: EngineEntry, family: str = "boundary", pred: RampPredi
     out = {}
     for criterion, metric, what in RATIO_QUESTIONS:
         if what == "sliding" or (pred is not None and ratio(criterion, what, family, pred, entry) is not None):
-            out[question_name(criterion, metric)] = combine(own_components(what, entry), ONSET_UNIT)
+            out[question_name(criterion, metric)] = combine(own_components(ending(what, entry), entry), ONSET_UNIT)
     return RampTolerances(out)

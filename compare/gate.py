@@ -20,10 +20,11 @@ does not depend on the robot: a ramp's case is "<family>-<NN>" (``boundary-03``)
   ``within`` (every engine's |value - 1|, for ratios). The value bounds are read in the unit the
   report shows (`DISPLAY`: % of Ns for a load, plain numbers for ratios and yes/no), unless the
   table names its ``unit`` (`BOUND_UNITS`: "% of Ns", "fraction of Ns" or "1 (of Ns)" for a load;
-  "1", "ratio" or "1 (relative V|Omega|)" for a ratio), which must then fit every question it
-  selects. Questions no table selects are *skipped*. Input errors (one line each): an unknown key,
-  outcome or unit, ``min`` above ``max``, a unit that does not fit a selected question, and a
-  selector that matches nothing (the message lists the study's criteria, metrics or a few cases).
+  "1", "ratio" or "1 (relative V|Omega|)" for a ratio; "1" or "1 (1 = yes)" for a yes/no), which
+  must then fit every question it selects. Questions no table selects are *skipped*. Input errors
+  (one line each): an unknown key, outcome or unit, ``min`` above ``max``, a unit that does not fit
+  a selected question, and a selector that matches nothing (the message lists the study's criteria,
+  metrics or a few cases).
 
 A study is read as a `StudyFile` (its questions as `compare.outcomes.Question`, its robot and
 settings as summary.json writes them), an expectations file as `Expectation` records. Both give a
@@ -59,7 +60,7 @@ DISPLAY = {LOAD: ("% of Ns", 100.0)}  # any other unit: plain, as stored
 # what an expectation's ``unit`` may name: {name: (the question units it fits, its value per question unit)}
 BOUND_UNITS = {"% of Ns": ((LOAD,), 100.0), "fraction of Ns": ((LOAD,), 1.0), LOAD: ((LOAD,), 1.0),
                "1": ((RATIO, EXACT), 1.0), "ratio": ((RATIO,), 1.0), RATIO: ((RATIO,), 1.0), EXACT: ((EXACT,), 1.0)}
-MOVE_SLACK = 1e-12  # relative to the values: a move equal to its tolerance up to rounding is within it
+MOVE_SLACK = 1e-12  # relative: a move equal to its tolerance, a value equal to its bound, up to rounding, meets it
 
 
 def shown(value: float | None, unit: str) -> str:
@@ -83,9 +84,10 @@ def unit_note(unit: str) -> str:
 class CaseResult(Record):
     """One question's result in the gate: its key and label, its outcome (in the new study; "removed"
     for a question only the baseline has), whether it passed, whether no expectation selected it
-    (`skipped`), why it failed (`reasons`: a changed outcome first), what is reported without
-    failing (`notes`), the baseline's outcome where it differs (`was`) and whether the question is
-    ``new`` or ``removed`` against the baseline (`change`; "" otherwise)."""
+    (`skipped`: it fails nothing, so `passed` is true, but it is counted apart), why it failed
+    (`reasons`: a changed outcome first), what is reported without failing (`notes`), the
+    baseline's outcome where it differs (`was`) and whether the question is ``new`` or ``removed``
+    against the baseline (`change`; "" otherwise)."""
 
     criterion: str
     metric: str
@@ -305,7 +307,8 @@ def expectation(item: dict[str, object], where: str) -> Expectation:
     if not set(item) & {"outcome", "max", "min", "within"}:
         raise UserError(f"{where} bounds nothing (give outcome, max, min or within)")
     outcomes = item.get("outcome")
-    allowed = None if outcomes is None else tuple([outcomes] if isinstance(outcomes, str) else outcomes)
+    allowed = None if outcomes is None else tuple([outcomes] if isinstance(outcomes, str) else
+                                                   outcomes if isinstance(outcomes, list) else [outcomes])
     for o in allowed or ():
         if o not in OUTCOMES:
             raise UserError(f"{where}: unknown outcome {o!r}; known: {', '.join(OUTCOMES)}")
@@ -395,13 +398,13 @@ def violations(item: Expectation, q: Question) -> list[str]:
     after = f" {name}" if name else ""
     for engine, a in q.engines.items():
         v = a.value
-        for key, ok, what in (("max", lambda x, b: x <= b, "above the maximum"),
-                              ("min", lambda x, b: x >= b, "below the minimum")):
+        for key, ok, what in (("max", lambda x, b: x <= b + MOVE_SLACK * abs(b), "above the maximum"),
+                              ("min", lambda x, b: x >= b - MOVE_SLACK * abs(b), "below the minimum")):
             bound = getattr(item, key)
-            if bound is not None and (v is None or not ok(v, bound / per)):
+            if bound is not None and (v is None or not ok(v, bound / per)):  # equal up to the unit's rounding: met
                 value = "none" if v is None else f"{v * per:.6g}{after}"
                 out.append(f"{engine} value {value} {what} {bound:g}{after or unit_note(q.unit)}")
-        if item.within is not None and (v is None or abs(v - 1) > item.within):
+        if item.within is not None and (v is None or abs(v - 1) > item.within + MOVE_SLACK):
             value = "none" if v is None else f"{v:.6g} (|value - 1| = {abs(v - 1):.3g})"
             out.append(f"{engine} value {value} not within {item.within:g} of 1")
     return out

@@ -83,15 +83,28 @@ def predicted(criterion: str, family: str, pred: RampPredictions, entry: EngineE
 def observed(what: str, entry: EngineEntry) -> float | None:
     """The V |Omega| (m/s^2) one engine's run shows for `what`: ``sliding`` its sliding onset (where
     nothing lifted first), ``liftoff`` a wheel's real contact loss before any slid, ``extrapolated``
-    the trusted inner load extrapolated to zero."""
+    the trusted inner load extrapolated to zero, ``until`` how far the ramp got."""
     o = entry.obs
     return {"sliding": o.sliding_onset_VOmega if o.slid_first else None, "liftoff": o.liftoff_VOmega,
-            "extrapolated": entry.inner.liftoff_extrapolated_VOmega}[what]
+            "extrapolated": entry.inner.liftoff_extrapolated_VOmega, "until": o.observed_until_VOmega}[what]
+
+
+def ending(what: str, entry: EngineEntry) -> str:
+    """What a question that asks for `what` is judged against in this run: that event where it
+    happened first; else the event that ended the turn first (a lift-off before a sliding onset, or
+    the reverse: the predicted event came late or was preempted), else the ramp's end."""
+    o = entry.obs
+    if what == "extrapolated":
+        return what
+    if o.slid_first:
+        return "sliding"
+    return "liftoff" if o.lifted_first else "until"
 
 
 def ratio(criterion: str, what: str, family: str, pred: RampPredictions, entry: EngineEntry) -> float | None:
-    """Predicted over observed V |Omega| (`predicted`, `observed`), None where either is missing."""
-    q, obs = predicted(criterion, family, pred, entry), observed(what, entry)
+    """Predicted over observed V |Omega| (`predicted`; `observed` of the run's `ending`), None where
+    either is missing."""
+    q, obs = predicted(criterion, family, pred, entry), observed(ending(what, entry), entry)
     return float(q / obs) if q is not None and obs and np.isfinite(q) else None
 
 

@@ -273,6 +273,16 @@ def resolved(value: float, tol: Tolerance, reference: float, passed: bool | None
     return judged(value, tol.value, reference, passed, detail, tolerance_name, margin)
 
 
+def wheels_before(o: Observation) -> str:
+    """What the wheels did before a lift-off, said as each engine showed it: where a wheel's slip
+    detector fired first (`compare.observed`: a wheel on its friction circle by the solver's split of
+    the lateral force, while the axle still had capacity), that wheel and where."""
+    if o.slip_detected_VOmega is None or o.liftoff_VOmega is None or o.slip_detected_VOmega >= o.liftoff_VOmega:
+        return ", no wheel sliding"
+    return (f"; wheel {o.slip_detected_wheel} was on its friction circle from V|Omega| = {o.slip_detected_VOmega:.4g} "
+            "m/s^2 (the solver's split of the lateral force, not the axle sliding)")
+
+
 def onset_status(pred: float, obs: float | None, until: float, lifted_at: float | None, tol: float) -> str:
     """The status of a predicted sliding onset `pred` (V |Omega|) against the observed one `obs`:
     preempted where a wheel really lifted (at `lifted_at`) before the predicted onset; holds or fails
@@ -298,12 +308,13 @@ def sliding_answers(pred: RampPredictions, e: EngineEntry, case: str, engine: st
     for eqn, q in (("8", pred.eq8_slip_VOmega), ("turn-limit", pred.limit_VOmega)):
         if q is None:
             continue
-        tol = e.tolerances.of(eqn, "onset_ratio") or e.tolerances.onset
+        tol = e.tolerances.of(eqn, "onset_ratio")
         name = f"{at}.{question_name(eqn, 'onset_ratio')}"
         status = onset_status(q, obs if lifted_at is None else None, until, lifted_at, tol.value)
         if status == "preempted":
             ans = EngineAnswer("preempted", detail=f"wheel {o.liftoff_wheel} lost its contact at V|Omega| = "
-                               f"{lifted_at:.4g} m/s^2 before any wheel slid", margin=lifted_at / q)
+                               f"{lifted_at:.4g} m/s^2 before the sliding onset{wheels_before(o)}",
+                               margin=lifted_at / q)
         elif lifted_at is not None:  # the robot held the turn past the prediction, then lifted a wheel
             ans = resolved(q / lifted_at, tol, 1.0, status == "holds", f"held the turn without sliding up to the "
                            f"lift-off of wheel {o.liftoff_wheel} at V|Omega| = {lifted_at:.4g} m/s^2, "
@@ -350,14 +361,14 @@ def liftoff_answers(pred: RampPredictions, e: EngineEntry, case: str, engine: st
             obs, tol = observed(what, e), tols.of(eqn, metric)
             name = f"{at}.{question_name(eqn, metric)}"
             if obs is not None and tol is not None:
-                seen = "lift-off" if what == "liftoff" else "the trusted load extrapolates to zero"
+                seen = (f"lift-off of wheel {o.liftoff_wheel}{wheels_before(o)}" if what == "liftoff"
+                        else "the trusted load extrapolates to zero")
                 ans = resolved(q / obs, tol, 1.0, None, f"{seen} at V|Omega| = {obs:.4g} m/s^2", name)
             elif slide is not None and slide < q:
                 ans = EngineAnswer("preempted", detail=f"the robot slid ({o.sliding_onset_criterion}) at "
                                    f"V|Omega| = {slide:.4g} m/s^2, {slide / q:.3f}x the predicted lift-off",
                                    margin=slide / q)
-            elif slide is not None:  # went past the predicted lift-off without one, then slid
-                tol = tols.of("turn-limit", "onset_ratio") or tols.onset
+            elif slide is not None and tol is not None:  # went past the predicted lift-off without one, then slid
                 late = (f"no lift-off up to the sliding onset at V|Omega| = {slide:.4g} m/s^2, {slide / q:.3f}x the "
                         "predicted lift-off (late; the ratio is an upper bound)")
                 ans = resolved(q / slide, tol, 1.0, False, late, name, slide / q)
