@@ -78,24 +78,31 @@ def test_extended_normal_forces_agree_with_both_engines(study):
 
 
 def test_tolerances_are_measured(study):
-    """Every verdict names its tolerance; the common ones are in summary.json per engine with their
-    measured components (none of them the residual of a criterion), each in its tolerance's unit, and
-    add up by the rule; Drake's contact resolution is measured as MuJoCo's is."""
+    """Every verdict names its tolerance; the scenario runs' are in summary.json per scenario and
+    engine, each ramp question's in its own entry, every one from measured components (none the
+    residual of a criterion) in its tolerance's unit, added by the rule, each measured on this run or
+    on this case (never pooled from another ramp); Drake's contact resolution is measured as MuJoCo's."""
     _, summary = study
     tol = summary["tolerances"]
-    per_engine = ("eq5_rms", "eq5_max", "onset", "liftoff_detected", "liftoff_extrapolation")
-    assert {"cross_engine"} | {f"{n}_{e}" for n in per_engine for e in ("mujoco", "drake")} <= set(tol)
-    for name, t in tol.items():
+    assert {"cross_engine", "eq5_rms_step-steer_mujoco", "eq5_max_step-steer_drake",
+            "eq5_max_s-curve_mujoco"} <= set(tol)
+    ramp_tols = [t for b in summary["boundaries"] for e in b["engines"].values()
+                 for t in (e.get("tolerances") or {}).values()]
+    assert ramp_tols
+    for name, t in [*tol.items(), *(("ramp", t) for t in ramp_tols)]:
         if name == "cross_engine":
             continue
         assert t["rule"] == "sum" and t["value"] == pytest.approx(sum(c["value"] for c in t["components"]))
         assert all(c["value"] >= 0 and c["source"] and c["measured"] and c["unit"] == t["unit"]
                    for c in t["components"]), t
-    assert {c["name"] for c in tol["eq5_rms_mujoco"]["components"]} == {
+    assert all("this run" in c["source"] or "this case" in c["source"] for t in ramp_tols for c in t["components"])
+    assert {c["name"] for c in tol["eq5_rms_step-steer_mujoco"]["components"]} == {
         "contact: engine timestep halved", "contact: contact time constant doubled",
         "pipeline: derivative window halved or doubled", "pipeline: log rate halved"}
+    b = next(b for b in summary["boundaries"] if b["family"] == "boundary")
+    drake = b["engines"]["drake"]["tolerances"]["turn-limit onset_ratio"]
     assert {"contact: engine time step halved", "contact: contact stiffness doubled", "ramp: ramp rate times 0.5",
-            "ramp: ramp rate times 2"} == {c["name"] for c in tol["onset_drake"]["components"]}
+            "ramp: ramp rate times 2"} <= {c["name"] for c in drake["components"]}
     for v in summary["verdicts"]:
         assert v["tolerance_name"], v
         if v["tolerance_name"] in tol:
@@ -115,13 +122,18 @@ def test_assumptions_table(study):
 
 def test_eq13_is_preempted_where_the_robot_slides_first(study):
     """On every lift-off ramp both engines slide (a wheel's traction fills its circle) before any
-    wheel loses its contact, so every eq. (13) and 13-ext question is preempted, with the margin
-    sliding onset / predicted lift-off below 1; none reads holds. The a = 0.005 m ramp's inner wheel
-    does leave the floor later (no contact point), after it slid."""
+    wheel loses its contact and before the predicted lift-off, so every eq. (13) and 13-ext question
+    against a real lift-off is preempted, with the margin sliding onset / predicted lift-off below 1;
+    against the extrapolated lift-off they are judged (the fit exists). The a = 0.005 m ramp's inner
+    wheel does leave the floor later (no contact point), after it slid."""
     _, summary = study
     lift = [q for c in ("13", "13-ext") for q in _questions(summary, c) if q["case"].startswith("liftoff")]
-    assert lift and all(q["outcome"] == "preempted" for q in lift), lift
-    assert all(0 < a["margin"] < 1 for q in lift for a in q["engines"].values()), lift
+    real = [q for q in lift if q["metric"] == "onset_ratio"]
+    assert real and all(q["outcome"] == "preempted" for q in real), real
+    assert all(0 < a["margin"] < 1 for q in real for a in q["engines"].values()), real
+    fitted = [q for q in lift if q["metric"] == "onset_ratio_extrapolated"]
+    assert fitted and all(a["value"] is not None and a["status"] in ("holds", "fails")
+                          for q in fitted for a in q["engines"].values()), fitted
     near = [b for b in summary["boundaries"] if b["family"] == "liftoff" and b["a_m"] == pytest.approx(0.005)]
     assert near
     for e in (near[0]["engines"][k] for k in ("mujoco", "drake")):
@@ -138,6 +150,9 @@ def _ramp(summary, h, f):
 # (measured on the quick study: 0.27 % at most, MuJoCo and Drake); the measured tolerance (1.1-1.7 %,
 # mostly the ramp rate's effect) is the verdict's, this is the regression bound
 ONSET_AT_LIMIT_MAX = 0.005
+# the first saturation fires at utilisation saturation_util = 0.995 (robot.onsets), up to 0.5 % of
+# V |Omega| before a split's exact saturation: twice that separates the splits' predictions
+SATURATION_BAND = 0.01
 ENGINE_SPREAD_MEDIAN_MAX = 0.005  # the issue's bound on the MuJoCo-Drake spread of onsets (median)
 
 
@@ -177,15 +192,20 @@ def test_limit_holds_in_both_engines_on_every_ramp(study):
 
 def test_paper_eq8_verdicts_pinned(study):
     """Eq. (8) is non-conservative on every ramp where the robot slides (a regression that flips it
-    fails here): it predicts sliding 25 % to 200 % later than the robot slides (quick study: 1.33 to
-    2.83), in both engines; on the free-wheel turn the inner wheel lifts first (preempted)."""
+    fails here): it predicts sliding 25 % to 200 % later than the robot slides (quick study: 1.32 to
+    2.83), in both engines; on the free-wheel turn the inner wheel lifts first (preempted). Where the
+    ramp's own rate moves the onset more than the ceiling (h = r: the quickest ramp; eq. 8, a steady
+    formula, does not move with it), eq. (8) is unresolved, never holds."""
     _, summary = study
     ratios = [v["value"] for v in _verdicts(summary, "8") if v["metric"] == "onset_ratio"]
     assert ratios and all(1.2 < q < 3.0 for q in ratios), ratios
     qs = _questions(summary, "8")
     free = [q for q in qs if q["case"].startswith("free-wheel")]
     assert free and all(q["outcome"] == "preempted" for q in free), free
-    assert all(q["outcome"] == "fails" for q in qs if q not in free), qs
+    rest = [q for q in qs if q not in free]
+    assert all(q["outcome"] in ("fails", "unresolved") for q in rest), rest
+    assert all("ramp rate" in a["detail"] for q in rest if q["outcome"] == "unresolved"
+               for a in q["engines"].values()), rest
 
 
 # a regression guard, not a verdict tolerance: the engines' lift-offs on the free-wheel turn lie 0.2 %
@@ -207,6 +227,8 @@ def test_free_wheel_turn_lifts_the_inner_wheel_first_where_13_ext_puts_it(study)
         assert row["ext_liftoff_VOmega"] / e["liftoff_VOmega"] == pytest.approx(1.0, abs=FREE_WHEEL_13_EXT_BAND)
         assert row["eq13_liftoff_VOmega"] / e["liftoff_VOmega"] < EQ13_EARLY_BELOW
     assert row["limit_VOmega"] is None
+    (q13,) = [q for q in _questions(summary, "13") if q["case"] == row["case"] and q["metric"] == "onset_ratio"]
+    assert q13["outcome"] == "fails", q13  # both engines refute it: fails, whatever their gap
 
 
 def test_cross_engine_tolerance_is_measured_where_physics_fixes_the_answer(study):
@@ -235,7 +257,7 @@ def test_first_saturation_is_the_solvers_choice(study):
     (test_sliding_onset_at_the_determinate_limit). None saturates after the limit."""
     _, summary = study
     b = _ramp(summary, 0.075, 0.7)
-    tol = b["engines"]["mujoco"]["onset_tolerance"]["value"]
+    tol = SATURATION_BAND
     sat = {e: b["engines"][e]["first_saturation_VOmega"] for e in ("mujoco", "drake", "drake-sap")}
     assert sat["drake-sap"] == pytest.approx(b["equal_split_VOmega"], rel=tol)
     assert b["equal_split_VOmega"] * (1 + tol) < sat["mujoco"] < b["proportional_split_VOmega"] * (1 - tol)
