@@ -30,13 +30,10 @@ from dataclasses import dataclass, field
 import pandas as pd
 
 from robot.records import Record
+from robot.vocabulary import ENGINE_LABEL, LOAD_UNIT, OUTCOME_LABEL, OUTCOMES, STATUSES
 
-OUTCOMES = ("holds", "fails", "engines_disagree", "unresolved", "preempted", "censored")
-STATUSES = ("holds", "fails", "unresolved", "preempted", "censored")  # what one engine can find
-OUTCOME_LABEL = {"holds": "holds", "fails": "fails", "engines_disagree": "engines disagree",
-                 "unresolved": "unresolved", "preempted": "preempted", "censored": "censored"}
-# the verdict engines, in the order the report shows them, with their names for people
-ENGINE_LABEL = {"mujoco": "MuJoCo", "drake": "Drake"}
+__all__ = ["ENGINE_LABEL", "OUTCOMES", "OUTCOME_LABEL", "STATUSES"]  # the vocabulary, defined in robot.vocabulary
+
 
 
 @dataclass(frozen=True)
@@ -149,7 +146,7 @@ class Question:
 
 def shown(value: float, unit: str) -> str:
     """A value as the report shows it: a fraction of Ns in % of Ns, anything else plain."""
-    return f"{100 * value:.3g} % of Ns" if unit == "1 (of Ns)" else f"{value:.4g}"
+    return f"{100 * value:.3g} % of Ns" if unit == LOAD_UNIT else f"{value:.4g}"
 
 
 # how far apart two judged answers may be in a verdict's unit: (a, b, unit) -> Agreement

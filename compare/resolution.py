@@ -34,21 +34,14 @@ from robot import onsets
 from robot.params import Params
 from robot.records import Record
 from robot.results import RunResult
+from robot.vocabulary import CEILING, LOAD_UNIT, ONSET_UNIT
+
+__all__ = ["CEILING", "LOAD_UNIT", "ONSET_UNIT"]  # the units and ceilings, defined in robot.vocabulary
 
 RULE = "sum"  # components add: each is a worst-case move of the compared quantity
-ONSET_UNIT = "1 (relative V|Omega|)"  # an onset ratio's tolerance: a relative move of V |Omega|
-LOAD_UNIT = "1 (of Ns)"  # eq. (5)'s tolerances: a normal force as a fraction of Ns
 WINDOW_FACTORS = (0.5, 2.0)  # the derivative window is halved and doubled
 LOG_DECIMATION = 2  # the log rate is halved: every second row
 SETTLE_S = 0.1  # s: the start transient left out, as in the eq. (5) metrics
-# the resolution ceiling, by unit: a question whose measured tolerance exceeds it reads "unresolved"
-# (this cross-check cannot resolve it here), never holds or fails. A ratio: 2 %, so that a gate which
-# flags any move beyond a question's tolerance sees every move of 2 % or more (a predicted onset 2 %
-# off is what separates the determinate limit, which holds to a few tenths of a percent, from a
-# formula that fails). A load: 1 % of Ns, below eq. (5)'s smallest failure on the scenario runs and
-# ramps (over 1 % of Ns) and above 5-ext's errors there (a few tenths of a percent): coarser than
-# that, the cross-check could not tell the two apart
-CEILING = {ONSET_UNIT: 0.02, LOAD_UNIT: 0.01}
 
 
 @dataclass(frozen=True)

@@ -60,7 +60,7 @@ def _write(path: str, text: str, append: bool = False) -> None:
 
 
 def cmd_check(args) -> int:
-    from compare import gate
+    from compare import expectations, gate
     from diffdrive.checks import check_output_file
     from reports.gate import count_line, junit_xml, markdown, question
 
@@ -72,7 +72,8 @@ def cmd_check(args) -> int:
         result = gate.against_baseline(new, gate.load_study(args.baseline, "--baseline"), args.allow_different)
         reference = f"baseline {args.baseline}"
     else:
-        result = gate.against_expectations(new, gate.load_expectations(args.expect), f"--expect {args.expect}")
+        items = expectations.load_expectations(args.expect)
+        result = expectations.against_expectations(new, items, f"--expect {args.expect}")
         reference = f"expectations {args.expect}"
     data = result.to_dict()
     if args.junit:

@@ -5,6 +5,7 @@ study, this checkout's venv), and write the artifacts it uploads."""
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import xml.etree.ElementTree as ET
@@ -15,6 +16,8 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 WORKFLOW = ROOT / "docs" / "examples" / "validation.yml"
+DOC = ROOT / "docs" / "ci.md"
+REPORTERS = ("mikepenz/action-junit-report@", "dorny/test-reporter@")  # actions that show JUnit as test results
 # the robot CI runs the quick study on: the Pioneer 3-DX takes a fifth of the TurtleBot's time (its
 # motors are less stiff for the reduced model's implicit integrator, and it is faster on its S-curve)
 ROBOT = ROOT / "examples" / "robots" / "pioneer3dx.toml"
@@ -39,6 +42,35 @@ def test_the_workflow_is_complete():
     assert {".venv", job["env"]["NUMBA_CACHE_DIR"]} <= set(cache["with"]["path"].split())
     upload = next(s for s in job["steps"] if s.get("uses", "").startswith("actions/upload-artifact"))
     assert {"runs/ci/report.html", "runs/ci/recordings/", "runs/ci-junit.xml"} <= set(upload["with"]["path"].split())
+
+
+def _junit_path() -> str:
+    gate = next(s["run"] for s in _steps() if " check " in s["run"])
+    return re.search(r"--junit (\S+)", gate)[1]
+
+
+def test_the_junit_file_is_shown_as_test_results():
+    """A named reporter action, after the gate and also when it failed, reads the file the gate
+    writes; docs/ci.md names that action and the permission its check run needs."""
+    steps = _job()["steps"]
+    at = next(i for i, s in enumerate(steps) if s.get("uses", "").startswith(REPORTERS))
+    reporter = steps[at]
+    gate = next(i for i, s in enumerate(steps) if " check " in s.get("run", ""))
+    assert at > gate and reporter.get("if") == "always()"
+    paths = reporter["with"].get("report_paths") or reporter["with"].get("path")
+    assert paths == _junit_path() == "runs/ci-junit.xml"
+    assert _job()["permissions"]["checks"] == "write"
+    assert f"`{reporter['uses']}`" in DOC.read_text()
+
+
+def test_the_cache_key_has_the_python_version():
+    """The venv links to its interpreter and numba compiles for it: the cache key holds the exact
+    Python version setup-python installed (its step's output), the OS and the constraints' hash."""
+    steps = _job()["steps"]
+    python = next(s for s in steps if s.get("uses", "").startswith("actions/setup-python"))
+    key = next(s for s in steps if s.get("uses", "").startswith("actions/cache"))["with"]["key"]
+    assert f"steps.{python['id']}.outputs.python-version" in key
+    assert "runner.os" in key and "hashFiles('constraints.txt'" in key
 
 
 @pytest.mark.slow
