@@ -21,6 +21,9 @@ from compare.observed import Observation
 from compare.points import RampPoint
 from compare.resolution import Tolerance
 from robot.records import Record
+from robot.vocabulary import DYNAMIC_FAMILIES
+
+__all__ = ["DYNAMIC_FAMILIES"]
 
 
 @dataclass(frozen=True)
@@ -52,9 +55,6 @@ class RampPredictions(Record):
     ramp_duration_s: float
 
 
-# the families whose ramp is a dynamic manoeuvre: 13-ext is judged there on the motion each engine
-# executed (`compare.inner_wheel`), not on the planned one
-DYNAMIC_FAMILIES = ("free-wheel",)
 # the ramp questions that are ratios, (criterion, metric, what is observed): the predicted V |Omega|
 # (`predicted`) over the observed one (`observed`)
 RATIO_QUESTIONS = (("8", "onset_ratio", "sliding"), ("turn-limit", "onset_ratio", "sliding"),

@@ -29,3 +29,6 @@ EXACT_UNIT = "1 (1 = yes)"  # a yes/no verdict (the limit's binding constraint),
 # and above 5-ext's errors there (a few tenths of a percent): coarser than that, the cross-check
 # could not tell the two apart
 CEILING = {ONSET_UNIT: 0.02, LOAD_UNIT: 0.01}
+# the ramp families that are a dynamic manoeuvre: 13-ext is judged there on the motion each engine
+# executed, not on the planned one (compare.rows.predicted)
+DYNAMIC_FAMILIES = ("free-wheel",)

@@ -3,6 +3,7 @@ renders the study's outcomes (summary.json `questions`) coloured by meaning and 
 every ratio it judges can be traced to the values shown; its page lays out inside a 1400 px and an
 800 px browser window (headless Chromium), each verdict and outcome cell in its colour."""
 
+import copy
 import html
 import json
 import os
@@ -12,15 +13,22 @@ import subprocess
 import tempfile
 from collections import Counter
 from pathlib import Path
+from types import SimpleNamespace
 
 import pandas as pd
 import pytest
 from rerun.chunk import RrdReader
 
+from compare.folder import flat_boundaries
+from compare.outcomes import OUTCOME_LABEL, OUTCOMES, EngineAnswer, Question, agreement_counts, judged
+from compare.outcomes import questions as make_questions
+from compare.resolution import LOAD_UNIT, ONSET_UNIT, combine, component
+from compare.rows import DYNAMIC_FAMILIES
+from compare.tolerances import engines_agree
+from compare.verdicts import verdict_rows
 from diffdrive.cli import main
-from reports.report.build import README_BEGIN, README_END, build_report, headline
+from reports.report.build import README_BEGIN, README_END, build_report, headline, load, render, sections
 from reports.report.outcomes import OUTCOME_KEY, PREDATES
-from reports.report.tables import OUTCOME_LABEL, OUTCOMES
 from robot import UserError
 
 FIGURES = {"fig3_paths", "fig4_normal_forces", "fig5_delta_sweep", "fig6_boundaries", "eq5_agreement", "step_steer"}
@@ -35,39 +43,39 @@ def _text(fragment: str) -> str:
     return html.unescape(re.sub(r"<[^>]+>", "", fragment))
 
 
-def _ramp_label(b: dict) -> str:
-    return f"{b['family']} h={b['h_m']:g} f={b['f']:g} a={b['a_m']:g} R={b['radius_m']:g}"
+def _said(q: dict) -> str:
+    """A question's outcome as the report must say it (compare's one wording)."""
+    return Question.from_dict(q).said
+
+
+def _set(q: dict, outcome: str, detail: str, statuses: list[str] | None = None) -> None:
+    """Make question `q` one with `outcome` (its engines' statuses to match; no values where the event
+    did not come)."""
+    q["outcome"], q["detail"] = outcome, detail
+    for e, status in zip(q["engines"].values(), statuses or [outcome] * len(q["engines"]), strict=True):
+        e["status"] = status
+        e["passed"] = status == "holds" if status in ("holds", "fails") else None
+        if status in ("preempted", "censored"):
+            e.update(value=None, tolerance=None, margin=0.95 if status == "preempted" else None)
+    if outcome in ("preempted", "censored"):
+        q["agreement"] = None
 
 
 def constructed_questions(summary: dict) -> list:
-    """Questions in issue 19's contract built from a study's verdicts, with every outcome kind: all
-    engines passed -> holds, none -> fails, some -> engines_disagree; eq. (13)'s detected lift-offs
-    -> preempted (with the margin); one turn-limit ramp -> censored (no values). Constructed for the
-    rendering tests only: the report must show them as given, whatever they are."""
-    groups = {}
-    for v in summary["verdicts"]:
-        groups.setdefault((v["equation"], v["metric"], v["scenario"]), {})[v["engine"]] = {
-            "value": v["value"], "tolerance": v["tolerance"], "passed": bool(v["passed"])}
-    ramps = {_ramp_label(b): b for b in summary.get("boundaries", [])}
-    out = []
-    for (crit, metric, case), eng in groups.items():
-        passed = [e["passed"] for e in eng.values()]
-        outcome = "holds" if all(passed) else "fails" if not any(passed) else "engines_disagree"
-        out.append({"criterion": crit, "metric": metric, "case": case, "unit": "1", "outcome": outcome,
-                    "detail": f"constructed {outcome} of {case}", "engines": eng})
-    for q in out:
-        if q["criterion"] in ("13", "13-ext") and q["metric"] == "onset_ratio" and q["case"] in ramps:
-            q["outcome"], q["detail"] = "preempted", "constructed: the robot slid at 0.95x the predicted lift-off"
-    two = [q for q in out if len(q["engines"]) > 1 and q["outcome"] in ("holds", "fails")]
-    if not any(q["outcome"] == "engines_disagree" for q in out):
-        two[0]["outcome"], two[0]["detail"] = "engines_disagree", "constructed: the engines' verdicts differ"
-    if not any(q["outcome"] == "preempted" for q in out):
-        two[-1]["outcome"], two[-1]["detail"] = "preempted", "constructed: another event came first"
+    """The study's questions with every outcome kind among them: where the study has none of an
+    outcome, a question of two engines that held or failed is made one (engines disagree: one holds,
+    the other fails; unresolved; preempted with its margin; censored, a turn-limit ramp, without
+    values). Constructed for the rendering tests only: the report must show them as given."""
+    out = copy.deepcopy(summary["questions"])
+    ramps = {b["case"] for b in summary.get("boundaries", [])}
+    spare = [q for q in out if len(q["engines"]) > 1 and q["outcome"] in ("holds", "fails")
+             and q["metric"] != "binding_matches" and not (q["criterion"] == "turn-limit" and q["case"] in ramps)]
+    for outcome, statuses in (("engines_disagree", ["holds", "fails"]), ("unresolved", None), ("preempted", None)):
+        if not any(q["outcome"] == outcome for q in out):
+            _set(spare.pop(), outcome, f"constructed: {OUTCOME_LABEL[outcome]}", statuses)
     cens = next(q for q in out if q["criterion"] == "turn-limit" and q["metric"] == "onset_ratio"
                 and q["case"] in ramps and q["outcome"] == "holds")
-    cens["outcome"], cens["detail"] = "censored", "constructed: the ramp ended at V|Omega| = 3.2 m/s^2 without an onset"
-    for e in cens["engines"].values():
-        e.update(value=None, passed=False)
+    _set(cens, "censored", "constructed: the ramp ended at V|Omega| = 3.2 m/s^2 without an onset")
     return out
 
 
@@ -171,13 +179,15 @@ def test_outcomes_are_rendered_as_given(outcome_study):
     qs = summary["questions"]
     assert {q["outcome"] for q in qs} == set(OUTCOMES)
     total = Counter((q["criterion"], q["metric"]) for q in qs)
-    for (crit, metric, outcome), n in Counter((q["criterion"], q["metric"], q["outcome"]) for q in qs).items():
-        assert f"{OUTCOME_LABEL[outcome]} on {n} of {total[crit, metric]} " in text, (crit, metric, outcome)
+    for (crit, metric, said), n in Counter((q["criterion"], q["metric"], _said(q)) for q in qs).items():
+        told = said + ("," if "," in said else "")
+        assert f"{told} on {n} of {total[crit, metric]} " in text, (crit, metric, said)
     for q in qs:
-        if q["outcome"] in ("engines_disagree", "preempted", "censored"):
-            assert q["detail"] in _text(page), q
+        if q["outcome"] in ("engines_disagree", "unresolved", "preempted", "censored"):
+            for detail in [q["detail"]] if q["detail"] else [e["detail"] for e in q["engines"].values()]:
+                assert detail in _text(page), q
     h = headline(summary, pd.DataFrame(summary["verdicts"]), pd.DataFrame(summary["boundaries"]))
-    assert len(h) == len({(q["criterion"], q["metric"], q["outcome"]) for q in qs})
+    assert len(h) == len({(q["criterion"], q["metric"], _said(q)) for q in qs})
     assert "confirmed" not in page.lower() and "confirmed" not in (out / "report.md").read_text().lower()
 
 
@@ -186,14 +196,14 @@ def test_a_study_that_predates_outcomes_says_so_once(old_study):
     out, summary = old_study
     page = (out / "report.html").read_text()
     assert _text(page).count(_text(PREDATES).replace("`", "")) == 1
-    assert not re.search(r'class="[^"]*\bo-(holds|fails|engines_disagree|preempted|censored)\b', page)  # none derived
+    assert not re.search(r'class="[^"]*\bo-(holds|fails|engines_disagree|unresolved|preempted|censored)\b', page)
     text = _text(_section(page, "summary"))
     for crit in ("turn-limit", "8", "5"):
         for engine, name in (("mujoco", "MuJoCo"), ("drake", "Drake")):
             metric = "onset_ratio" if crit != "5" else "N_rms_over_Ns"
             vs = [v for v in summary["verdicts"] if (v["equation"], v["engine"], v["metric"]) == (crit, engine, metric)]
             if vs:
-                assert f"{sum(v['passed'] for v in vs)}/{len(vs)} in {name}" in text
+                assert f"{sum(bool(v['passed']) for v in vs)}/{len(vs)} in {name}" in text
     assert "confirmed" not in page.lower()
 
 
@@ -206,7 +216,8 @@ def test_what_was_tested_adds_up(outcome_study):
     runs = int(re.search(r"(\d+) questions on the runs", first).group(1))
     ramps, n_ramps = map(int, re.search(r"and (\d+) on (\d+) quasi-static", first).groups())
     assert total == len(summary["questions"]) == runs + ramps and n_ramps == len(summary["boundaries"])
-    assert f"({len(summary['verdicts'])} engine verdicts" in first
+    n = Counter(v["status"] for v in summary["verdicts"])
+    assert f"({len(summary['verdicts'])} engine verdicts: {n['holds']} hold, {n['fails']} fail" in first
 
 
 PREDICTION = {"8": "eq8_slip_VOmega", "turn-limit": "limit_VOmega", "13": "eq13_liftoff_VOmega",
@@ -221,15 +232,19 @@ def _numbers(fragment: str) -> list[float]:
 @study_test
 def test_every_ratio_is_traceable_to_values_shown(study):
     """For every ramp ratio (predicted / observed V|Omega|), the report shows the ratio, the prediction
-    and the observed value it divides by (eq. (13)'s detected lift-offs included)."""
+    (13-ext on a dynamic manoeuvre: the one on the motion the engine executed) and the observed value it
+    divides by (eq. (13)'s detected lift-offs included)."""
     out, summary = study
     page = (out / "report.html").read_text()
     shown = _numbers(_section(page, "eq8") + _section(page, "eq13"))
-    ramps = {_ramp_label(b): b for b in summary["boundaries"]}
+    ramps = {b["case"]: b for b in summary["boundaries"]}
     checked = 0
     for v in summary["verdicts"]:
         if v["scenario"] in ramps and v["metric"].startswith("onset_ratio") and v["value"]:
-            pred = ramps[v["scenario"]][PREDICTION[v["equation"]]]
+            row = ramps[v["scenario"]]
+            pred = row[PREDICTION[v["equation"]]]
+            if v["equation"] == "13-ext" and row["family"] in DYNAMIC_FAMILIES:
+                pred = row["engines"][v["engine"]]["ext_liftoff_executed_VOmega"]
             for x in (v["value"], pred, pred / v["value"]):
                 assert any(abs(s - x) <= SHOWN_REL * abs(x) for s in shown), (v, x)
             checked += 1
@@ -323,6 +338,258 @@ def test_malformed_questions_are_one_clear_error(tmp_path):
 def test_not_a_study_folder(tmp_path):
     with pytest.raises(UserError, match="not a finished study folder"):
         build_report(tmp_path)
+
+
+def test_an_answer_without_its_status_is_one_clear_error():
+    from reports.report.outcomes import questions
+
+    q = {"criterion": "8", "metric": "onset_ratio", "case": "boundary-01", "unit": ONSET_UNIT, "outcome": "holds",
+         "detail": "", "engines": {"mujoco": {"value": 1.0, "tolerance": 0.01}}}
+    with pytest.raises(UserError, match=r"questions\[0\]: not a question"):
+        questions({"questions": [q]})
+
+
+# ---- a small study written by hand in the study's own records (no engine runs): fast tests --------------
+LABELS = {"boundary-01": "boundary h=0.075 f=0.4 a=0.15 R=1", "free-wheel-01": "free-wheel h=0.5 f=1.5 a=0.05 R=1"}
+
+
+def _tolerance(engine: str, unit: str, *parts):
+    """A measured tolerance of `parts` ((component, value, where measured), ...)."""
+    return combine([component(name, value, source, unit) for name, value, source in parts], unit, engine)
+
+
+RUN_TOLERANCES = {
+    "eq5_rms_step-steer_mujoco": _tolerance("mujoco", LOAD_UNIT, ("contact: engine timestep halved", 4e-5,
+                                            "step-steer run of mujoco vs mujoco-halfdt"),
+                                            ("pipeline: derivative window halved or doubled", 9e-5,
+                                             "step-steer run of mujoco")),
+    "eq5_rms_step-steer_drake": _tolerance("drake", LOAD_UNIT, ("contact: contact stiffness doubled", 5e-5,
+                                           "step-steer run of drake vs drake-stiff"),
+                                           ("pipeline: derivative window halved or doubled", 9e-5,
+                                            "step-steer run of drake")),
+    "eq5_rms_s-curve_mujoco": _tolerance("mujoco", LOAD_UNIT, ("contact: contact time constant doubled", 6e-5,
+                                         "s-curve run of mujoco vs mujoco-soft")),
+}
+# (ramp, engine, question) -> (its tolerance's components: the largest named, the rest in one)
+RAMP_TOLERANCES = {
+    (0, "mujoco", "8 onset_ratio"): ("ramp: ramp rate times 2", 0.0223, 0.0112),
+    (0, "drake", "8 onset_ratio"): ("ramp: ramp rate times 2", 0.0223, 0.0143),
+    (0, "mujoco", "turn-limit onset_ratio"): ("detector: circle margin halved or doubled", 0.0024, 0.0009),
+    (0, "drake", "turn-limit onset_ratio"): ("detector: circle margin halved or doubled", 0.0045, 0.0019),
+    (1, "mujoco", "13-ext onset_ratio"): ("contact: contact time constant doubled", 0.0038, 0.0006),
+    (1, "drake", "13-ext onset_ratio"): ("contact: contact stiffness doubled", 0.0007, 0.0004),
+    (1, "mujoco", "13 onset_ratio"): ("contact: contact time constant doubled", 0.0029, 0.0005),
+    (1, "drake", "13 onset_ratio"): ("contact: contact stiffness doubled", 0.0008, 0.0001),
+}
+
+
+def _ramp_tolerance(i: int, engine: str, name: str):
+    big, value, rest = RAMP_TOLERANCES[i, engine, name]
+    return _tolerance(engine, ONSET_UNIT, (big, value, f"{engine} vs a variant, this case"),
+                      ("detector: sustain time halved or doubled", rest, "this run"))
+
+
+def _at(i: int, engine: str, name: str) -> str:
+    return f"boundaries[{i}].engines.{engine}.tolerances.{name}"
+
+
+def tiny_answers() -> dict:
+    """Every outcome kind, one question of one engine only, a late prediction, engines whose values
+    agree and engines whose values differ beyond their allowance."""
+    def run(engine, value, scenario):
+        name = f"eq5_rms_{scenario}_{engine}"
+        return judged(value, RUN_TOLERANCES[name].value, 0.0, tolerance_name=name)
+
+    def ramp(i, engine, name, value, **kw):
+        return judged(value, _ramp_tolerance(i, engine, name).value, 1.0, tolerance_name=_at(i, engine, name), **kw)
+
+    def unresolved(engine, value):
+        t = _ramp_tolerance(0, engine, "8 onset_ratio")
+        return EngineAnswer("unresolved", value, t.value, f"tolerance {t.value:.4g} exceeds the ceiling 0.02 "
+                            f"(largest component: ramp: ramp rate times 2, 0.0223, {engine} vs a variant, this case)",
+                            _at(0, engine, "8 onset_ratio"), None, 1.0)
+
+    late = "no lift-off up to the sliding onset (late; the ratio is an upper bound)"
+    return {
+        ("5", "N_rms_over_Ns", "step-steer", LOAD_UNIT): {"mujoco": run("mujoco", 0.0138, "step-steer"),
+                                                           "drake": run("drake", 0.01379, "step-steer")},
+        ("5", "N_rms_over_Ns", "s-curve", LOAD_UNIT): {"mujoco": run("mujoco", 0.0131, "s-curve")},
+        ("8", "onset_ratio", "boundary-01", ONSET_UNIT): {"mujoco": unresolved("mujoco", 1.3176),
+                                                          "drake": unresolved("drake", 1.3137)},
+        ("turn-limit", "onset_ratio", "boundary-01", ONSET_UNIT): {
+            "mujoco": ramp(0, "mujoco", "turn-limit onset_ratio", 1.0024),
+            "drake": ramp(0, "drake", "turn-limit onset_ratio", 0.9994)},
+        ("8", "onset_ratio", "free-wheel-01", ONSET_UNIT): {
+            "mujoco": EngineAnswer("preempted", detail="wheel 2 lost its contact first", margin=0.3151),
+            "drake": EngineAnswer("preempted", detail="wheel 2 lost its contact first", margin=0.3116)},
+        ("13", "onset_ratio", "free-wheel-01", ONSET_UNIT): {
+            "mujoco": ramp(1, "mujoco", "13 onset_ratio", 0.775, passed=False, detail=late, margin=1.29),
+            "drake": ramp(1, "drake", "13 onset_ratio", 0.7752, passed=False, detail=late, margin=1.3)},
+        ("13-ext", "onset_ratio", "free-wheel-01", ONSET_UNIT): {
+            "mujoco": ramp(1, "mujoco", "13-ext onset_ratio", 0.9871),
+            "drake": ramp(1, "drake", "13-ext onset_ratio", 0.9994)},
+        ("13", "onset_ratio_extrapolated", "free-wheel-01", ONSET_UNIT): {
+            "mujoco": EngineAnswer("censored", detail="the ramp ended at V|Omega| = 3.2 m/s^2 without a lift-off"),
+            "drake": EngineAnswer("censored", detail="the ramp ended at V|Omega| = 3.2 m/s^2 without a lift-off")},
+    }
+
+
+def _ramp_row(i: int, family: str, h: float, f: float, a: float, onset) -> dict:
+    case = ["boundary-01", "free-wheel-01"][i]
+    entry = {e: {"sliding_onset_VOmega": onset, "sliding_onset_kind": "combined" if onset else None,
+                 "sliding_onset_radius_m": 1.0, "first_saturation_VOmega": 1.7,
+                 "liftoff_VOmega": None if onset else 3.86,
+                 "tolerances": {name: _ramp_tolerance(j, e, name).to_dict() for (j, e2, name) in RAMP_TOLERANCES
+                                if j == i and e2 == e},
+                 "series_file": None} for e in ("mujoco", "drake")}
+    return {"family": family, "case": case, "h_m": h, "f": f, "a_m": a, "radius_m": 1.0, "eq8_slip_VOmega": 2.4525,
+            "eq13_liftoff_VOmega": 3.27, "ext_liftoff_VOmega": 3.83, "limit_VOmega": 1.866 if onset else None,
+            "label": LABELS[case], "engines": entry}
+
+
+def write_tiny_study(folder: Path) -> dict:
+    """A study folder with summary.json (its questions made by compare.outcomes from `tiny_answers`)
+    and the ramps' flat table: what the report reads, without any run."""
+    answers = tiny_answers()
+    qs = make_questions(answers, lambda a, b, unit: engines_agree(a, b, None, unit), LABELS)
+    rows = [_ramp_row(0, "boundary", 0.075, 0.4, 0.15, 1.861), _ramp_row(1, "free-wheel", 0.5, 1.5, 0.05, None)]
+    summary = {"mode": "quick", "command": "handmade", "questions": [q.to_dict() for q in qs],
+               "verdicts": [v.to_dict() for v in verdict_rows(answers)], "boundaries": rows,
+               "tolerances": {k: t.to_dict() for k, t in RUN_TOLERANCES.items()}, "versions": {"python": "3"}}
+    (folder / "tables").mkdir(parents=True)
+    (folder / "summary.json").write_text(json.dumps(summary))
+    flat_boundaries([SimpleNamespace(to_dict=lambda r=r: r) for r in rows]).to_parquet(
+        folder / "tables" / "boundaries.parquet", index=False)
+    pd.DataFrame([v.to_dict() for v in verdict_rows(answers)]).to_parquet(folder / "tables" / "verdicts.parquet")
+    return summary
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """The hand-made study's (summary, context, Markdown, HTML), its report rendered without figures."""
+    folder = tmp_path_factory.mktemp("tiny") / "study"
+    summary = write_tiny_study(folder)
+    ctx = load(folder)
+    md, page = render(ctx, sections(ctx))
+    return summary, ctx, md, page
+
+
+def _md_section(md: str, sid: str) -> str:
+    return md.split(f'<a id="{sid}"></a>', 1)[1].split("<a id=", 1)[0]
+
+
+def test_the_handmade_study_has_every_outcome(tiny):
+    summary, *_ = tiny
+    assert {q["outcome"] for q in summary["questions"]} == set(OUTCOMES)
+
+
+def test_one_engine_questions_say_so_everywhere(tiny):
+    """A question only MuJoCo judged reads "fails, MuJoCo only" in the headline, in its table's outcome
+    cell and in the summary; the legend claims no "every engine" for it."""
+    _, _, md, page = tiny
+    assert "🔴 **fails, MuJoCo only** |" in _md_section(md, "headline")
+    assert "🔴 **fails, MuJoCo only** |" in _md_section(md, "eq5")
+    assert "fails, MuJoCo only, on 1 of 2 runs (s-curve)" in _md_section(md, "summary")
+    assert "every engine that judged it" in OUTCOME_KEY and "in every engine)" not in OUTCOME_KEY
+    assert "in every engine)" not in md and "in every engine that ran it" not in md
+
+
+def test_unresolved_has_its_own_colour_and_mark(tiny):
+    _, _, md, page = tiny
+    assert "🟣 unresolved: 1.318 / 1.314" in md
+    assert re.search(r'class="[^"]*\bo-unresolved\b[^"]*" >unresolved: 1\.318 / 1\.314<', page)
+    css = (Path(__file__).resolve().parents[1] / "reports" / "report" / "templates" / "report.css").read_text()
+    rule = re.search(r"td\.o-unresolved \{([^}]*)\}", css).group(1)
+    colour = re.search(r"--unresolved: (#[0-9a-f]{6})", css).group(1)
+    assert "var(--unresolved)" in rule and colour_of(_hex(colour)) == "purple"
+    assert "Unresolved: beyond what this cross-check can resolve" in md
+    assert "tolerance 0.0335 exceeds the ceiling 0.02" in _md_section(md, "summary")
+
+
+def _hex(colour: str) -> str:
+    return "rgb({}, {}, {})".format(*(int(colour[i:i + 2], 16) for i in (1, 3, 5)))
+
+
+def test_agreement_beside_every_outcome_and_counted(tiny):
+    """Every question two engines measured has its agreement beside its outcome, in its display unit;
+    the summary counts them as compare.outcomes.agreement_counts does and names the ones that differ."""
+    summary, ctx, md, _ = tiny
+    qs = [Question.from_dict(q) for q in summary["questions"]]
+    n = agreement_counts(qs)
+    assert n["agree"] >= 2 and n["differ"] >= 1
+    assert (f"agree within their allowance on {n['agree']} of the {n['agree'] + n['differ']} questions both measured; "
+            f"they differ beyond it on {n['differ']}") in _md_section(md, "summary")
+    assert "agree (0.001 % of Ns apart, allowance 0.027 % of Ns)" in _md_section(md, "eq5")  # loads: % of Ns
+    assert "| agree (0.003 apart, allowance 0.0097) |" in _md_section(md, "eq8")  # ratios: ratio points
+    assert "**differ by 0.012**, beyond their 0.0055 allowance" in _md_section(md, "eq13")
+    assert "agree on 1 of 1" in _md_section(md, "headline") and "agree on 0 of 1, **differ on 1**" in md
+    for q in qs:
+        if q.agreement is None:
+            continue
+        where = {"5": "eq5", "8": "eq8", "turn-limit": "eq8"}.get(q.criterion, "eq13")
+        assert ("agree (" if q.agreement.agree else "**differ by ") in _md_section(md, where)
+
+
+def test_ramp_tables_show_the_label_with_the_id(tiny):
+    _, _, md, page = tiny
+    assert "| 0 | boundary h=0.075 f=0.4 a=0.15 R=1 (boundary-01) |" in _md_section(md, "eq8")
+    assert ('boundary h=0.075 f=0.4 a=0.15 R=1 <small class="case-id">boundary-01</small></td>'
+            in _section(page, "eq8"))
+
+
+def test_a_late_prediction_shows_its_margin(tiny):
+    _, _, md, _ = tiny
+    assert "🔴 **fails: 0.775 / 0.7752 (late, margin 1.29 / 1.3)**" in _md_section(md, "eq13")
+
+
+def test_side_of_one_is_said_from_the_values(tiny):
+    """A claim about which side of 1 the ratios lie on follows the values: mixed values say which lie
+    where, never "every value"."""
+    _, _, md, _ = tiny
+    summary = _md_section(md, "summary")
+    limit = next(line for line in summary.splitlines() if line.startswith("- The determinate turn limit"))
+    assert "every value" not in limit
+    assert "1 of the 2 values above 1: boundary h=0.075 f=0.4 a=0.15 R=1 (boundary-01) in MuJoCo" in limit
+    assert "1 of the 2 values below 1: boundary h=0.075 f=0.4 a=0.15 R=1 (boundary-01) in Drake" in limit
+    late = next(line for line in summary.splitlines() if line.startswith("- Eq. (13), predicted / observed"))
+    assert "(every value below 1: the prediction comes early, conservative)" in late  # 0.775 and 0.7752
+
+
+def test_every_headline_tolerance_is_listed_with_its_components(tiny):
+    """Each headline row's tolerance range is the range of the tolerances the tolerance section lists for
+    its questions; each listed tolerance is the one written where its answer names it, with its largest
+    component (name, value, where measured)."""
+    from reports.report.inputs import question_tolerances
+    from reports.report.outcomes import span
+
+    summary, ctx, md, _ = tiny
+    listed, wrong = question_tolerances(ctx)
+    assert wrong == []
+    h = headline(summary, ctx.v, ctx.tables["boundaries"])
+    for _, row in h.iterrows():
+        mine = listed[(listed["criterion"] == row["criterion"]) & (listed["question"] == row["question"])
+                      & (listed["outcome"].map(str) == str(row["outcome"]))]
+        values = [float(x) for x in mine["tolerance"] if x != "–"]
+        assert span(values, "tolerance" if row["unit"] == "ratio" else row["unit"]) == row["tolerance"], row.to_dict()
+    section = _md_section(md, "tolerances")
+    for (i, engine, name), (big, value, _) in RAMP_TOLERANCES.items():
+        assert f"| {big} | {value:.3g} | {engine} vs a variant, this case | {_at(i, engine, name)} |" in section
+    for name, t in RUN_TOLERANCES.items():
+        assert f"### {name}: {100 * t.value:.3g} (% of Ns)" in section
+        for c in t.components:
+            assert f"| {c.name} | {100 * c.value:.4g} | % of Ns | {c.source} |" in section
+
+
+def test_the_vocabulary_is_compares():
+    """One definition of the outcomes: the report's tables, sentences and the map's summary use compare's."""
+    import compare.outcomes as C
+    from reports.maps import figures as M
+    from reports.report import outcomes as O
+    from reports.report import tables as T
+    from reports.report import text as X
+
+    assert M.OUTCOMES is C.OUTCOMES and O.OUTCOMES is C.OUTCOMES and O.OUTCOME_LABEL is C.OUTCOME_LABEL
+    assert set(T.OUTCOME_MARK) == set(C.OUTCOMES) and {k: X.ENGINE_LABEL[k] for k in C.ENGINE_LABEL} == C.ENGINE_LABEL
 
 
 @study_test
@@ -470,7 +737,7 @@ HUE_MARGIN = 20  # a coloured cell: its dominant channel this far above the othe
 
 
 def colour_of(css: str) -> str:
-    """The colour family of a CSS rgb() background: grey, green, orange (saturated), red, yellow."""
+    """The colour family of a CSS rgb() background: grey, green, orange (saturated), purple, red, yellow."""
     r, g, b = _rgb(css)
     if max(r, g, b) - min(r, g, b) <= SAME_GREY:
         return "grey"
@@ -478,6 +745,8 @@ def colour_of(css: str) -> str:
         return "green"
     if r > g + 60 and g > b + 60:
         return "orange"
+    if b > g + HUE_MARGIN and r > g:
+        return "purple"
     if r > g + HUE_MARGIN and r > b + HUE_MARGIN and abs(g - b) < 40:
         return "red"
     if r > b + 30 and g > b + 30 and abs(r - g) < 40:
@@ -490,8 +759,8 @@ def expected_colour(text: str) -> str | None:
     (pass/FAIL, or each engine's in a ramp cell of an older study), a 'k/n' count's; None if the cell
     states no verdict."""
     for outcome, colour in (("holds", "green"), ("fails", "red"), ("engines disagree", "orange"),
-                            ("preempted", "grey"), ("censored", "grey")):
-        if text == outcome or text.startswith(outcome + ":"):
+                            ("unresolved", "purple"), ("preempted", "grey"), ("censored", "grey")):
+        if text == outcome or text.startswith((outcome + ":", outcome + ",")):
             return colour
     verdicts = re.findall(r"\b(pass|FAIL)\b", text)
     if verdicts and all(re.fullmatch(r"(?:\S+ )?(?:pass|FAIL)|–", part) for part in text.split(" / ")):
@@ -561,11 +830,11 @@ def test_page_reads_in_an_800px_window(outcome_study, tmp_path):
 def test_every_verdict_and_outcome_cell_has_its_colour(which, request, tmp_path):
     """The computed background of every verdict and outcome cell, on every row (odd and even), is the
     colour its text calls for: holds/pass green, fails/FAIL red, engines disagree orange and bold,
-    preempted and censored grey (an older study: pass, FAIL and mixed)."""
+    unresolved purple, preempted and censored grey (an older study: pass, FAIL and mixed)."""
     out, _ = request.getfixturevalue(which)
     found = layout(out / "report.html", tmp_path)
     seen = _verdict_cells(found)
-    want = {"green", "red", "orange", "grey"} if which == "outcome_study" else {"green", "red"}
+    want = {"green", "red", "orange", "purple", "grey"} if which == "outcome_study" else {"green", "red"}
     assert want <= set(seen), seen
     assert wrong_colours(found) == [], wrong_colours(found)[:5]
 

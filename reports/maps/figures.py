@@ -26,6 +26,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.ticker import FixedLocator, NullLocator  # noqa: E402
 
 from robot.errors import UserError  # noqa: E402
+from robot.vocabulary import OUTCOME_LABEL, OUTCOMES  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -196,10 +197,8 @@ def _where(where: pd.DataFrame) -> str:
             f"{_span(where['a_m'].min(), where['a_m'].max())} m, f {_span(where['f'].min(), where['f'].max())}")
 
 
-# each point's status of a criterion (compare.outcomes: holds, fails, preempted, censored), where the
-# map records it
+# each point's status of a criterion (compare.outcomes.STATUSES), where the map records it
 OUTCOME_COLUMNS = {"eq8_onset_ratio": "eq8_status", "limit_onset_ratio": "limit_status"}
-OUTCOMES = ("holds", "fails", "engines_disagree", "preempted", "censored")
 
 
 def _criterion_line(m: pd.DataFrame, c: Criterion) -> str | None:
@@ -218,7 +217,8 @@ def _criterion_line(m: pd.DataFrame, c: Criterion) -> str | None:
     oc = OUTCOME_COLUMNS.get(c.column)
     if oc in m.columns and m[oc].notna().any():
         counts = m[oc].value_counts()
-        text += "; statuses: " + ", ".join(f"{k} {int(counts.get(k, 0))}" for k in OUTCOMES if k != "engines_disagree")
+        text += "; statuses: " + ", ".join(f"{OUTCOME_LABEL[k]} {int(counts.get(k, 0))}" for k in OUTCOMES
+                                           if k != "engines_disagree")
     return text + "."
 
 
@@ -239,7 +239,7 @@ def _paired_outcomes(ok: pd.DataFrame, nodes: list[str]) -> list[str]:
         counts = outcome.value_counts()
         title = next(c.title for c in CRITERIA if c.column == column)
         out.append(f"* {title}, on the {len(pair)} points both engines ran: "
-                   + ", ".join(f"{k.replace('_', ' ')} {int(counts.get(k, 0))}" for k in OUTCOMES) + ".")
+                   + ", ".join(f"{OUTCOME_LABEL[k]} {int(counts.get(k, 0))}" for k in OUTCOMES) + ".")
     return out
 
 

@@ -32,7 +32,7 @@ from reports.report.fig6 import ENGINE_STYLE, engines, fig_boundaries, readme_pn
 from reports.report.map_section import sec_map
 from reports.report.robot import sec_robot
 from reports.report.tables import Table, markdown_table
-from reports.report.verdicts import ramp_label
+from reports.report.verdicts import ramp_case
 from robot.errors import UserError
 from robot.results import RunResult
 
@@ -53,7 +53,7 @@ class Context:
     shown: set = field(default_factory=set)
     q: pd.DataFrame = field(default_factory=pd.DataFrame)  # the questions (no outcome: an older study)
     outcomes: bool = False  # the study judged outcomes (summary.json `questions`)
-    family: dict = field(default_factory=dict)  # ramp case name -> its family
+    family: dict = field(default_factory=dict)  # ramp case (its id) -> its family
 
     @property
     def v(self) -> pd.DataFrame:
@@ -68,10 +68,10 @@ def judged(summary: dict, v: pd.DataFrame) -> tuple[pd.DataFrame, bool]:
 
 
 def families(b: pd.DataFrame) -> dict:
-    """Each ramp's case name -> its family."""
+    """Each ramp's case (its id, `reports.report.verdicts.ramp_case`) -> its family."""
     if b.empty or "family" not in b.columns:
         return {}
-    return {ramp_label(r): r["family"] for _, r in b.iterrows()}
+    return {ramp_case(r): r["family"] for _, r in b.iterrows()}
 
 
 def load(study: Path) -> Context:

@@ -5,15 +5,20 @@ versions; all read from the study's summary.json."""
 from __future__ import annotations
 
 import math
+import re
 
 import pandas as pd
 
+from reports.report import outcomes as O
+from reports.report import verdicts as W
 from reports.report.fig6 import ENGINE_STYLE
 from reports.report.sections import Section
-from reports.report.tables import Table, fmt, in_display_unit, key_values
+from reports.report.tables import Cell, Table, fmt, in_display_unit, key_values, metric_info, shown_value
+from reports.report.text import ENGINE_LABEL
 from robot import params as params_module
 from robot.errors import UserError
 from robot.params import Params
+from robot.vocabulary import CEILING, LOAD_UNIT, ONSET_UNIT
 
 ONSET_UNITS = {"creep_util_max": "1 (utilisation)", "creep_min_force_frac": "1 (of the wheel's load)",
                "creep_factor": "1 (x creep)", "speed_floor_m_s": "m/s", "slide_util_min": "1 (utilisation)",
@@ -48,20 +53,109 @@ def _shown(value, unit: str) -> tuple:
     return value, unit
 
 
+TOLERANCE_AT = re.compile(r"boundaries\[(\d+)\]\.engines\.([\w-]+)\.tolerances\.(.+)")  # an answer's tolerance_name
+SAME_TOLERANCE_REL = 1e-9  # relative: a question's tolerance and the one written where it names
+
+
+def tolerance_at(summary: dict, name: str) -> tuple[dict | None, str]:
+    """The tolerance an answer's `tolerance_name` names (a key of summary.json ``tolerances``, or
+    ``boundaries[i].engines.<engine>.tolerances.<criterion> <metric>``) and where it is, said for
+    people; (None, why) where the study has none there (a yes/no answer's "exact": no components)."""
+    if name in (summary.get("tolerances") or {}):
+        return summary["tolerances"][name], f"tolerances.{name}"
+    m = TOLERANCE_AT.fullmatch(name or "")
+    if m:
+        i, engine, key = int(m.group(1)), m.group(2), m.group(3)
+        rows = summary.get("boundaries") or []
+        entry = ((rows[i].get("engines") or {}).get(engine) or {}) if i < len(rows) else {}
+        found = (entry.get("tolerances") or {}).get(key)
+        return (found, name) if isinstance(found, dict) else (None, f"{name}: not in the study folder")
+    if name == "exact":
+        return None, "exact: a yes/no answer, no components"
+    return None, f"{name or 'unnamed'}: not in the study folder"
+
+
+def _largest(t: dict | None) -> dict:
+    comps = (t or {}).get("components") or []
+    return max(comps, key=lambda c: c.get("value", 0.0)) if comps else {}
+
+
+def question_tolerances(ctx) -> tuple[pd.DataFrame, list[str]]:
+    """Every question's tolerance in each engine that measured one, as the headline and the verdict
+    tables show it (in the metric's display unit), with its largest component and where it is
+    written; and the questions whose tolerance differs from the one written where it names."""
+    rows, wrong = [], []
+    for _, r in O.ordered(ctx.q).iterrows():
+        name, _, unit = metric_info(r["metric"], r["unit"], r["criterion"])
+        for e in O.q_engines(ctx.q):
+            a = r["engines"].get(e)
+            if not isinstance(a, dict) or a.get("tolerance") is None:
+                continue
+            t, where = tolerance_at(ctx.summary, a.get("tolerance_name") or "")
+            big = _largest(t)
+            if t is not None and not math.isclose(t.get("value", math.nan), a["tolerance"],
+                                                  rel_tol=SAME_TOLERANCE_REL, abs_tol=1e-15):
+                wrong.append(f"{O.case_name(r)} {r['criterion']} {r['metric']} in {ENGINE_LABEL.get(e, e)}")
+            rows.append({"criterion": O.SHORT_EQ.get(r["criterion"], r["criterion"]), "question": name,
+                         "case": W.named(r), "engine": ENGINE_LABEL.get(e, e), "unit": unit,
+                         "tolerance": O.tolerance_text(r, e, unit), "outcome": Cell(r["outcome"], O.said(r)),
+                         "components": len((t or {}).get("components") or []),
+                         "largest": big.get("name", "–"),
+                         "largest_value": O.tolerance_number(shown_value(r["metric"], big.get("value")), unit),
+                         "source": big.get("source", "–"), "where": where})
+    return pd.DataFrame(rows), wrong
+
+
+def _tolerance_heading(name: str, t: dict) -> str:
+    """'<name>: <value> <unit>' (a tolerance that is its largest component: that component's unit)."""
+    unit = t.get("unit", "1")
+    value = t.get("value", math.nan)
+    if t.get("rule") == "the largest component" and t.get("components"):
+        big = _largest(t)
+        value, unit = big.get("value", value), big.get("unit", unit)
+    value, unit = _shown(value, unit)
+    return f"{name}: {value:.3g} ({unit})"
+
+
 def sec_tolerances(ctx) -> Section:
     s = Section("tolerances", "Measured tolerances")
     tol = ctx.summary.get("tolerances") or {}
+    s.p("Every tolerance is measured, never stated: each of its components is how far the compared quantity "
+        "moved when something that should not matter changed (the contact model's settings, the ramp's rate, "
+        "the detector's and the pipeline's settings), measured on the case it judges; the tolerance is their "
+        f"sum. A question whose tolerance exceeds the resolution ceiling ({100 * CEILING[ONSET_UNIT]:g} % for a "
+        f"ratio, {100 * CEILING[LOAD_UNIT]:g} % of Ns for a load) is unresolved.")
+    if ctx.outcomes and not ctx.q.empty:
+        df, wrong = question_tolerances(ctx)
+        if not df.empty:
+            s.h3("Each question's tolerance")
+            s.add(Table(df, caption="One row per question and engine: its tolerance (the headline's and the verdict "
+                        "tables' tolerances are these), how many components it has, its largest component with its "
+                        "value and where it was measured, all in the row's unit; `where`: the tolerance in "
+                        "summary.json, every component listed there (a run's tolerances also below).",
+                        headers={"criterion": "criterion", "question": "question", "case": "case",
+                                 "engine": "engine", "unit": "unit", "tolerance": "tolerance",
+                                 "outcome": "outcome", "components": "components", "largest": "largest component",
+                                 "largest_value": "its value", "source": "measured on", "where": "where"},
+                        css="tolerances"))
+        if wrong:
+            s.p("These questions' tolerances differ from the one written where they name: " + "; ".join(wrong) + ".")
     if not tol:
-        s.p("The study recorded no measured tolerances.")
+        s.p("The study recorded no measured tolerances by name.")
+    elif ctx.outcomes:
+        s.h3("The runs' tolerances and the engines' measured disagreement")
     for name, t in tol.items():
-        value, unit = _shown(t.get("value", math.nan), t.get("unit", "1"))
-        s.h3(f"{name.replace('_', '-')} tolerance: {value:.3g} ({unit})")
-        s.p(f"Rule: {t.get('rule', '-')}.")
+        s.h3(f"{_tolerance_heading(name, t)}")
+        s.p(f"Rule: {t.get('rule', '-')}." + (" The engines' agreement beside each outcome holds the gap between "
+            "their values against this disagreement (its largest load component for a load; twice its speed "
+            "component, times the larger value, for a ratio: V|Ω| = V²/R) plus both engines' tolerances."
+            if name == "cross_engine" else ""))
         rows = pd.DataFrame(t.get("components", []))
         if not rows.empty:
             if {"value", "unit"} <= set(rows.columns):
                 shown = [_shown(v, u) for v, u in zip(rows["value"], rows["unit"], strict=True)]
                 rows = rows.assign(value=[v for v, _ in shown], unit=[u for _, u in shown])
+            rows = rows.drop(columns=[c for c in ("measured",) if c in rows.columns])
             s.add(Table(rows, headers={"name": "component", "value": "value", "unit": "unit", "source": "source"}))
     return s
 

@@ -17,6 +17,7 @@ from reports.report import text as T
 from reports.report import verdicts as W
 from reports.report.fig6 import ENGINE_STYLE, engines
 from reports.report.tables import Table, label, split_columns, unit_of
+from robot.vocabulary import DYNAMIC_FAMILIES
 
 
 @dataclass
@@ -64,7 +65,7 @@ def run_questions(s: Section, ctx, crits) -> None:
     t = W.run_table(ctx.q, crits, exclude=set(ctx.family))
     if t is not None:
         s.add(t)
-        ctx.shown |= W.pairs_of(ctx.q[ctx.q["case"].isin(set(t.df["case"]))], crits)
+        ctx.shown |= W.pairs_of(ctx.q[ctx.q["case"].isin({c.case for c in t.df["case"]})], crits)
 
 
 def ramp_questions(s: Section, ctx, crits) -> None:
@@ -92,9 +93,11 @@ def opening(ctx, id: str, title: str, method: str, crits: tuple = ()) -> Section
 
 def sec_summary(ctx) -> Section:
     s = Section("summary", "Summary")
-    s.p(T.tested(ctx.q, len(ctx.v), ctx.summary, ctx.tables["boundaries"], set(ctx.family)))
+    s.p(T.tested(ctx.q, ctx.v, ctx.summary, ctx.tables["boundaries"], set(ctx.family)))
     if not ctx.outcomes:
         s.p(O.PREDATES)
+    else:
+        s.p(O.agreement_sentence(ctx.q))
     titles = O.SUMMARY_TITLES | {"verdicts": "Verdicts per criterion"}
     for key, found in items(ctx).items():
         if found:
@@ -108,13 +111,12 @@ def sec_headline(ctx) -> Section:
     if ctx.outcomes:
         df = O.headline(ctx.q, set(ctx.family))
         s.add(Table(df, caption="One row per criterion, question and outcome: how many cases have that outcome, "
-                    "each engine's values on them and their tolerances, in the row's unit.",
+                    "each engine's values on them and their tolerances, in the row's unit (every tolerance listed "
+                    "under Measured tolerances), and on how many of them the engines' values agree within their "
+                    "allowance.",
                     headers={c: c for c in df.columns}, css="headline"))
-        s.p("Outcomes across engines: **holds** (within its measured tolerance in every engine that ran it), "
-            "**fails** (outside it in every engine), **engines disagree** (the engines' verdicts or values differ "
-            "beyond their measured disagreement), **preempted** (the predicted event cannot occur: another came "
-            "first), **censored** (the run ended before the event). Equations marked `-ext` are our extended "
-            "criteria; the turn limit is the determinate turn limit.")
+        s.p(O.OUTCOME_KEY + " Equations marked `-ext` are our extended criteria; the turn limit is the "
+            "determinate turn limit.")
     else:
         df = O.headline_verdicts(ctx.v)  # the summary said once that the study predates outcomes
         s.add(Table(df, caption="Cases passed per engine, the range of values and tolerances, in the row's unit.",
@@ -170,28 +172,29 @@ def _observed(s: Section, ran: pd.DataFrame, engine: str, keys: list, obs, title
     under the sub-heading `title`: a column per observation the table has, headed without the engine."""
     cols = [f"{engine}_{c}" for c in obs if f"{engine}_{c}" in ran.columns]
     s.h3(title)
-    s.add(Table(ran[keys + cols], caption="– : not observed before the ramp ended.",
-                headers={"ramp": "ramp"} | {c: label(c[len(engine) + 1:]) for c in cols} | (headers or {})))
+    s.add(Table(ran[[k for k in keys if k in ran.columns] + cols], caption="– : not observed before the ramp ended.",
+                headers={"ramp": "ramp", "case": "id"} | {c: label(c[len(engine) + 1:]) for c in cols}
+                | (headers or {})))
 
 
 def _boundary_tables(s: Section, b: pd.DataFrame) -> None:
     """The ramps, the predictions and each engine's observations, as tables narrow enough to read."""
     b = b.reset_index(drop=True).assign(ramp=np.arange(len(b)))
-    keys = ["ramp", "family", "h_m", "f", "a_m", "radius_m"]
+    keys = ["ramp", "case", "family", "h_m", "f", "a_m", "radius_m"]
     ramp = ["ramp_VOmega_start", "ramp_VOmega_end", "ramp_dVdt_m_s2", "ramp_duration_s", "onset_resolution"]
     pred = ["eq8_slip_VOmega", "limit_VOmega", "limit_binding", "equal_split_VOmega", "proportional_split_VOmega",
             "eq13_liftoff_VOmega", "ext_liftoff_VOmega"]
     s.h3("The ramps and the predictions")
     for df, cap in zip(split_columns(b, keys, [ramp, pred]), ("The ramps.", "Predictions per ramp (no engine)."),
                        strict=False):
-        s.add(Table(df, caption=cap, headers={"ramp": "ramp"}))
+        s.add(Table(df, caption=cap, headers={"ramp": "ramp", "case": "id"}))
     obs = ["sliding_onset_VOmega", "sliding_onset_criterion", "sliding_onset_kind", "sliding_onset_wheel",
            "sliding_mode", "sliding_onset_threshold_spread", "slip_detected_VOmega", "turn_lost_VOmega",
            "first_saturation_VOmega", "first_saturation_wheel", "first_saturation_lateral_share"]
     for engine in engines(b):
         ran = b[b[f"{engine}_series_file"].notna() if f"{engine}_series_file" in b.columns
                 else b[f"{engine}_sliding_onset_VOmega"].notna()]  # every ramp the engine ran, onset or not
-        _observed(s, ran, engine, ["ramp", "h_m", "f", "radius_m"], obs,
+        _observed(s, ran, engine, ["ramp", "case", "h_m", "f", "radius_m"], obs,
                   f"Observed by {ENGINE_STYLE[engine][0]} ({len(ran)} ramps)")
 
 
@@ -200,7 +203,9 @@ def sec_eq8(ctx) -> Section:
                 "Quasi-static ramps: speed rising on a fixed turn radius, in each engine (each ramp's start and "
                 "end in the ramps table below); the engine's sliding onset is defined in robot/onsets.py (its "
                 "settings under Settings). `onset_ratio` is the predicted V|Omega| over the observed one: above 1 "
-                "the prediction allows more than the robot holds (non-conservative). The determinate turn limit "
+                "the prediction allows more than the robot holds (non-conservative); where the robot held the turn "
+                "past the prediction without sliding, the ratio is over how far it got (an upper bound) and the "
+                "prediction fails, late, with its margin. The determinate turn limit "
                 "is the largest V|Omega| at which some lateral split keeps both wheels inside their friction "
                 "circles (analytic/turn_limit.py); its binding constraint is judged against the way the robot "
                 "slides.")
@@ -227,10 +232,10 @@ def sec_eq8(ctx) -> Section:
     return s
 
 
-LIFTOFF_KEYS = ["ramp", "h_m", "f", "a_m", "radius_m", "eq13_liftoff_VOmega", "ext_liftoff_VOmega"]
-LIFTOFF_OBS = ("sliding_onset_VOmega", "liftoff_VOmega", "liftoff_detected_VOmega", "liftoff_extrapolated_VOmega",
-               "liftoff_fit_VOmega", "inner_N_min_trusted_N", "inner_trusted_until_s", "inner_N_err_eq5_over_Ns",
-               "inner_N_err_ext_over_Ns")
+LIFTOFF_KEYS = ["ramp", "case", "h_m", "f", "a_m", "radius_m", "eq13_liftoff_VOmega", "ext_liftoff_VOmega"]
+LIFTOFF_OBS = ("ext_liftoff_executed_VOmega", "sliding_onset_VOmega", "liftoff_VOmega", "liftoff_detected_VOmega",
+               "liftoff_extrapolated_VOmega", "liftoff_fit_VOmega", "inner_N_min_trusted_N", "inner_trusted_until_s",
+               "inner_N_err_eq5_over_Ns", "inner_N_err_ext_over_Ns")
 
 
 def sec_eq13(ctx) -> Section:
@@ -240,7 +245,8 @@ def sec_eq13(ctx) -> Section:
                 "Each engine's observed lift-off (`onset_ratio`) and its trusted inner-wheel load extrapolated "
                 "to zero (`onset_ratio_extrapolated`) against eq. (13) and 13-ext (on the free-wheel turn, "
                 "along it); where the robot slides before the predicted lift-off, the lift-off cannot occur "
-                "(preempted). The tables show every value the ratios use: the predictions, the sliding onset, "
+                "(preempted); where it went past the predicted lift-off without one, the prediction fails, late, "
+                "with its margin. The tables show every value the ratios use: the predictions, the sliding onset, "
                 "the lift-offs observed (– where none was) and the extrapolation.", ("13", "13-ext"))
     b = ctx.tables["boundaries"]
     has = not b.empty and "family" in b.columns
@@ -250,7 +256,9 @@ def sec_eq13(ctx) -> Section:
             cols = [c for c in (f"{engine}_sliding_onset_VOmega", f"{engine}_liftoff_VOmega") if c in lift.columns]
             ran = lift[lift[cols].notna().any(axis=1)] if cols else lift.iloc[0:0]
             if not ran.empty:
-                _observed(s, ran, engine, LIFTOFF_KEYS, LIFTOFF_OBS, f"{title} in {ENGINE_STYLE[engine][0]}",
+                # 13-ext on the motion the engine executed: what a dynamic manoeuvre's 13-ext is judged on
+                obs = [c for c in LIFTOFF_OBS if c != "ext_liftoff_executed_VOmega" or family in DYNAMIC_FAMILIES]
+                _observed(s, ran, engine, LIFTOFF_KEYS, obs, f"{title} in {ENGINE_STYLE[engine][0]}",
                           {f"{engine}_liftoff_fit_VOmega": "fit window V|Ω| (m/s²)"})
     return s
 

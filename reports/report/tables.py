@@ -1,6 +1,8 @@
 """Tables of the report: one `Table` renders to HTML (a pandas `Styler`: number formats, units in the
-column headers, pass/fail colour on the pass/fail columns, outcome colour on `Cell`s) and to Markdown
-from the same cells.
+column headers, pass/fail colour on the pass/fail columns, outcome colour on `Cell`s, a ramp's id
+small after its label in `Named` cells, the part to notice in bold in `Marked` cells) and to Markdown
+from the same cells. The outcomes' vocabulary is `compare.outcomes`'; `OUTCOME_MARK` is its Markdown
+sign.
 
 Column headers carry their unit: known columns are labelled in `LABELS`; any other column name gets
 its unit from its suffix (`_m` m, `_s` s, `_N` N, `_VOmega` m/s^2, ...; docs/schema.md). A fraction
@@ -10,6 +12,7 @@ its tolerances under the one unit label `RATIO`.
 
 from __future__ import annotations
 
+import html
 import itertools
 import json
 import math
@@ -31,6 +34,7 @@ LABELS = {
     "limit_binding": "limit binding", "equal_split_VOmega": f"equal-split saturation {VOM}",
     "proportional_split_VOmega": f"proportional-split saturation {VOM}",
     "eq13_liftoff_VOmega": f"eq. (13) lift-off {VOM}", "ext_liftoff_VOmega": f"13-ext lift-off {VOM}",
+    "ext_liftoff_executed_VOmega": f"13-ext lift-off on the executed motion {VOM}",
     "onset_resolution": f"onset resolution ({RATIO})",
     "sliding_onset_VOmega": f"sliding onset {VOM}", "sliding_onset_kind": "onset kind",
     "sliding_onset_wheel": "onset wheel", "sliding_mode": "sliding mode",
@@ -92,11 +96,9 @@ def shown_value(metric: str, value):
     return 100 * float(value) if metric_info(metric)[2] == PERCENT_OF_NS else float(value)
 
 
-OUTCOMES = ("holds", "fails", "engines_disagree", "preempted", "censored")
-OUTCOME_LABEL = {"holds": "holds", "fails": "fails", "engines_disagree": "engines disagree",
-                 "preempted": "preempted", "censored": "censored"}
 # Markdown has no colours: the README block and report.md mark each outcome with a coloured sign
-OUTCOME_MARK = {"holds": "🟢", "fails": "🔴", "engines_disagree": "🟠", "preempted": "⚪", "censored": "⚪"}
+OUTCOME_MARK = {"holds": "🟢", "fails": "🔴", "engines_disagree": "🟠", "unresolved": "🟣", "preempted": "⚪",
+                "censored": "⚪"}
 
 
 @dataclass(frozen=True)
@@ -115,6 +117,43 @@ class Cell:
         return f"{OUTCOME_MARK.get(self.outcome, '')} {text}".strip()
 
 
+@dataclass(frozen=True)
+class Named:
+    """A ramp's cell: its values for people (`label`) with its id (`case`, the same for every robot),
+    the id small after the label in HTML and in parentheses in Markdown."""
+
+    label: str
+    case: str
+
+    def __str__(self) -> str:
+        return self.label if self.label == self.case else f"{self.label} ({self.case})"
+
+    def html(self) -> str:
+        if self.label == self.case:
+            return html.escape(self.label)
+        return f'{html.escape(self.label)} <small class="case-id">{html.escape(self.case)}</small>'
+
+    def markdown(self) -> str:
+        return str(self)
+
+
+@dataclass(frozen=True)
+class Marked:
+    """A cell with a finding of its own (the engines' agreement): its `text`, the parts to notice
+    between ``**`` (bold in HTML and Markdown, plain in the text)."""
+
+    text: str
+
+    def __str__(self) -> str:
+        return self.text.replace("**", "")
+
+    def html(self) -> str:
+        return re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", html.escape(self.text))
+
+    def markdown(self) -> str:
+        return self.text
+
+
 def label(col) -> str:
     """The header of column `col`: its label with unit."""
     col = str(col)
@@ -130,6 +169,8 @@ def fmt(v, passfail: bool = False) -> str:
     """One cell as text: floats to 4 significant digits, missing values as a dash."""
     if isinstance(v, Cell):
         return v.text
+    if isinstance(v, Named | Marked):
+        return str(v)
     if isinstance(v, bool | np.bool_):
         return ("pass" if v else "FAIL") if passfail else ("yes" if v else "no")
     if v is None or (isinstance(v, float | np.floating) and math.isnan(v)) or v is pd.NA:
@@ -193,7 +234,7 @@ class Table:
                 cls[c] = [{"pass": "pass", "FAIL": "fail"}.get(t) or _count_class(t) for t in cells[c]]
             elif pd.api.types.is_numeric_dtype(self.df[c].dtype) and not pd.api.types.is_bool_dtype(self.df[c]):
                 cls[c] = "num"
-            elif cells[c].str.len().max() > LONG_TEXT:
+            elif len(cells) and cells[c].astype(str).str.len().max() > LONG_TEXT:
                 cls[c] = "long"  # prose: may wrap anywhere, so that one long path cannot widen the table
             outcome = [f"outcome o-{v.outcome}" if isinstance(v, Cell) else "" for v in self.df[c]]
             cls[c] = [o or k for o, k in zip(outcome, cls[c], strict=True)]
@@ -206,6 +247,10 @@ class Table:
                   .set_uuid(uid)
                   .set_td_classes(self.classes(cells).set_axis(shown.columns, axis=1))
                   .set_table_attributes(f'class="{" ".join(["data", *self.css.split()])}"'))
+        for c, head in zip(cells.columns, shown.columns, strict=True):  # cells with markup of their own
+            marked = {t: v.html() for v, t in zip(self.df[c], cells[c], strict=True) if isinstance(v, Named | Marked)}
+            if marked:
+                styler = styler.format(lambda t, m=marked: m.get(t, html.escape(str(t))), subset=[head], escape=None)
         if self.caption:
             styler = styler.set_caption(self.caption)
         return re.sub(r"<style type=\"text/css\">\s*</style>\s*", "", styler.to_html())
@@ -216,7 +261,7 @@ class Table:
         rule = "|" + "---|" * len(cells.columns)
         rows = []
         for raw, row in zip(self.df.itertuples(index=False), cells.itertuples(index=False), strict=True):
-            shown = [v.markdown() if isinstance(v, Cell) else f"**{t}**" if t == "FAIL" else t
+            shown = [v.markdown() if isinstance(v, Cell | Named | Marked) else f"**{t}**" if t == "FAIL" else t
                      for v, t in zip(raw, row, strict=True)]
             rows.append("| " + " | ".join(t.replace("|", "\\|") for t in shown) + " |")
         body = "\n".join([head.replace("|Ω|", "\\|Ω\\|").replace("|Δ|", "\\|Δ\\|"), rule, *rows])
@@ -231,7 +276,7 @@ def markdown_table(df: pd.DataFrame) -> str:
 def key_values(d: dict, key: str = "setting", units: dict | None = None) -> Table:
     """A two- or three-column table of a settings dictionary (unit column where `units` knows one)."""
     rows = [{key: k, "value": v if not isinstance(v, dict | list) else str(v)} for k, v in d.items()]
-    df = pd.DataFrame(rows)
+    df = pd.DataFrame(rows, columns=[key, "value"])
     if units is not None:
         df["unit"] = [units.get(k, _suffix_unit(k)) for k in d]
     df["value"] = [fmt(v) if not isinstance(v, str) else v for v in df["value"]]

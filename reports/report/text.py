@@ -7,11 +7,13 @@ import numpy as np
 import pandas as pd
 
 from reports.report.fig6 import ENGINE_STYLE, engines
+from robot import vocabulary as outcomes
 
 EQ_LABEL = {"5": "Eq. (5)", "5-ext": "5-ext (ours)", "8": "Eq. (8)", "turn-limit": "The determinate turn limit",
             "13": "Eq. (13)", "13-ext": "13-ext (ours)"}
 EQ_ORDER = {"5": 0, "5-ext": 1, "8": 2, "turn-limit": 3, "13": 4, "13-ext": 5}
-ENGINE_LABEL = {"mujoco": "MuJoCo", "drake": "Drake", "drake-sap": "Drake (sap)"}
+# the verdict engines' names (compare's), and the Drake approximation that is only observed
+ENGINE_LABEL = {**outcomes.ENGINE_LABEL, "drake-sap": "Drake (sap)"}
 FAMILY = {"boundary": "boundary family", "liftoff": "lift-off family", "free-wheel": "free-wheel turn"}
 
 
@@ -27,7 +29,18 @@ def _span(lo: float, hi: float, f=_pct3) -> str:
     return f(lo) if f(lo) == f(hi) else f"{f(lo)} to {f(hi)}"
 
 
-def tested(q: pd.DataFrame, n_verdicts: int, s: dict, b: pd.DataFrame, ramp_cases: set) -> str:
+def verdict_count(v: pd.DataFrame) -> str:
+    """'91 engine verdicts: 45 hold, 44 fail, 2 unresolved' (by the verdicts' statuses; a study that
+    predates them: pass or fail)."""
+    if v.empty or "status" not in v.columns:
+        return f"{len(v)} engine verdicts, pass or fail"
+    n = v["status"].value_counts()
+    said = {"holds": "hold", "fails": "fail"}
+    return f"{len(v)} engine verdicts: " + ", ".join(f"{int(n[k])} {said.get(k, k)}"
+                                                      for k in outcomes.STATUSES if n.get(k, 0))
+
+
+def tested(q: pd.DataFrame, v: pd.DataFrame, s: dict, b: pd.DataFrame, ramp_cases: set) -> str:
     """One sentence: the study's mode and engines, and what it judged, split into the runs' questions
     (by scenario) and the ramps' (by family), each counted as what it is."""
     eng = [ENGINE_STYLE[e][0] for e in engines(b)] if not b.empty else []
@@ -43,7 +56,7 @@ def tested(q: pd.DataFrame, n_verdicts: int, s: dict, b: pd.DataFrame, ramp_case
              + (" (" + ", ".join(f"{n} of the {FAMILY.get(f, f)}" for f, n in fams.items()) + ")" if fams else "")]
     names = " and ".join([", ".join(eng[:-1]), eng[-1]] if len(eng) > 1 else eng) or "the contact engines"
     return (f"A **{s.get('mode', '?')}** study: the paper's reduced model against {names}: {len(q)} {what} "
-            f"({n_verdicts} engine verdicts, pass or fail): {' and '.join(parts)}; ramps run per engine: {ramps}.")
+            f"({verdict_count(v)}): {' and '.join(parts)}; ramps run per engine: {ramps}.")
 
 
 def saturation_spread(b: pd.DataFrame) -> list[str]:
