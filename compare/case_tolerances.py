@@ -21,7 +21,6 @@ from compare.rows import (
     RATIO_QUESTIONS,
     EngineEntry,
     RampEvaluation,
-    RampPredictions,
     RampRow,
     RampTolerances,
     ending,
@@ -29,16 +28,13 @@ from compare.rows import (
     ratio,
 )
 
-ERROR_FIELDS = {"5": "inner_N_err_eq5_over_Ns", "5-ext": "inner_N_err_ext_over_Ns"}  # compare.inner_wheel.InnerWheel
-
 
 def own_components(what: str, entry: EngineEntry) -> list[Component]:
     """The components one run measures on itself for an observation `what` (`compare.rows.observed`),
     relative moves of it (the prediction does not depend on them): none for the ramp's end; the
     sliding onset's detector circle margin and sustain time halved or doubled and the log rate
-    halved; the detected
-    lift-off's sustain time halved or doubled; the extrapolated lift-off's fit window halved or
-    doubled and its trusted margin doubled."""
+    halved; the detected lift-off's sustain time halved or doubled; the extrapolated lift-off's fit
+    window halved or doubled and its trusted margin doubled."""
     o, inner = entry.obs, entry.inner
     parts = {"until": (), "sliding": (("detector: circle margin halved or doubled", o.sliding_onset_margin_spread),
                          ("detector: sustain time halved or doubled", o.sliding_onset_sustain_spread),
@@ -89,7 +85,7 @@ def question_tolerances(row: RampRow, engine: str, base_frames: Mapping[str, pd.
         out[question_name(criterion, metric)] = combine(comps, ONSET_UNIT, engine)
     if row.family in boundaries.LIFTOFF_FAMILIES and entry.inner.window_s is not None:
         for criterion, metric in ERROR_QUESTIONS:
-            value = getattr(entry.inner, ERROR_FIELDS[criterion])
+            value = getattr(entry.inner, inner_wheel.ERROR_FIELDS[criterion])
             if value is None:
                 continue
             frame = base_frames.get(engine)
@@ -105,11 +101,9 @@ def question_tolerances(row: RampRow, engine: str, base_frames: Mapping[str, pd.
     return RampTolerances(out)
 
 
-def own_tolerances(entry: EngineEntry, family: str = "boundary", pred: RampPredictions | None = None) -> RampTolerances:
-    """The tolerances one run measures on itself alone (`own_components`; no variant ran): what a
-    map point has (`compare.validity_map`)."""
-    out = {}
-    for criterion, metric, what in RATIO_QUESTIONS:
-        if what == "sliding" or (pred is not None and ratio(criterion, what, family, pred, entry) is not None):
-            out[question_name(criterion, metric)] = combine(own_components(ending(what, entry), entry), ONSET_UNIT)
-    return RampTolerances(out)
+def own_tolerances(entry: EngineEntry) -> RampTolerances:
+    """The sliding questions' tolerances one run measures on itself alone (`own_components`; no
+    variant ran): what a map point has (`compare.validity_map`)."""
+    return RampTolerances({question_name(criterion, metric): combine(own_components(ending(what, entry), entry),
+                                                                     ONSET_UNIT)
+                           for criterion, metric, what in RATIO_QUESTIONS if what == "sliding"})

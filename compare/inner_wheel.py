@@ -48,7 +48,8 @@ LOG_DECIMATION = 2  # the log rate is halved: every second row
 # when the trusted data come within NEAR_ZERO_FRACTION * Ns of zero load
 EXTRAP_FRACTION = 0.2
 NEAR_ZERO_FRACTION = 0.25
-ERRORS = ("5", "5-ext")  # the criteria judged on the inner wheel's load
+ERRORS = ("5", "5-ext")  # the criteria judged on the inner wheel's load ...
+ERROR_FIELDS = {"5": "inner_N_err_eq5_over_Ns", "5-ext": "inner_N_err_ext_over_Ns"}  # ... and their `InnerWheel` fields
 
 
 @dataclass(frozen=True)
@@ -152,8 +153,7 @@ def largest(frame: pd.DataFrame, column: str, start: float, end: float) -> float
 def on_window(inner: InnerWheel, frame: pd.DataFrame, start: float, end: float) -> InnerWheel:
     """The entry with eq. (5)'s and 5-ext's largest errors taken over [start, end] (s)."""
     return inner.replace(window_s=(float(start), float(end)),
-                         inner_N_err_eq5_over_Ns=largest(frame, "err_5", start, end),
-                         inner_N_err_ext_over_Ns=largest(frame, "err_5-ext", start, end))
+                         **{field: largest(frame, f"err_{model}", start, end) for model, field in ERROR_FIELDS.items()})
 
 
 def window_moves(inner: InnerWheel, frame: pd.DataFrame, model: str) -> dict[str, float]:

@@ -245,7 +245,7 @@ def ramp_answers(rows: Sequence[RampRow]) -> Answers:
             if engine not in boundaries.VERDICT_ENGINES:
                 continue
             at = f"boundaries[{i}].engines.{engine}.tolerances"
-            parts.append(sliding_answers(r.pred, e, r.case, engine, at, r.family))
+            parts.append(sliding_answers(r.pred, e, r.case, engine, at))
             match = boundaries.binding_matches(r.pred, e.obs)
             if match is not None:
                 o = e.obs
@@ -283,6 +283,19 @@ def wheels_before(o: Observation) -> str:
             "m/s^2 (the solver's split of the lateral force, not the axle sliding)")
 
 
+def late(q: float, event: float, tol: Tolerance, detail: str, tolerance_name: str, ended_by: str) -> EngineAnswer:
+    """A prediction `q` (V |Omega|) the robot went past without its event, the turn ended by another
+    at `event`: the ratio q / event (an upper bound) with the margin event / q; fails (late) where
+    the ratio lies below 1 by more than the tolerance, else unresolved: the event that ended the turn
+    (`ended_by`) lies within the tolerance of the prediction."""
+    detail = f"{detail} (late; the ratio is an upper bound)"
+    ans = resolved(q / event, tol, 1.0, False, detail, tolerance_name, event / q)
+    if ans.status == "fails" and q / event >= 1 - tol.value:
+        return EngineAnswer("unresolved", ans.value, ans.tolerance, f"{detail}; within the tolerance of {ended_by}",
+                            tolerance_name, ans.margin, 1.0)
+    return ans
+
+
 def onset_status(pred: float, obs: float | None, until: float, lifted_at: float | None, tol: float) -> str:
     """The status of a predicted sliding onset `pred` (V |Omega|) against the observed one `obs`:
     preempted where a wheel really lifted (at `lifted_at`) before the predicted onset; holds or fails
@@ -297,8 +310,7 @@ def onset_status(pred: float, obs: float | None, until: float, lifted_at: float 
     return "fails" if pred / until < 1 - tol else "censored"
 
 
-def sliding_answers(pred: RampPredictions, e: EngineEntry, case: str, engine: str, at: str,
-                    family: str = "boundary") -> Answers:
+def sliding_answers(pred: RampPredictions, e: EngineEntry, case: str, engine: str, at: str) -> Answers:
     """Eq. (8) and the determinate limit against the engine's sliding onset (`e` with its tolerances;
     `at`: where its tolerances are written)."""
     answers: Answers = {}
@@ -316,13 +328,9 @@ def sliding_answers(pred: RampPredictions, e: EngineEntry, case: str, engine: st
                                f"{lifted_at:.4g} m/s^2 before the sliding onset{wheels_before(o)}",
                                margin=lifted_at / q)
         elif lifted_at is not None:  # the robot held the turn past the prediction, then lifted a wheel
-            ans = resolved(q / lifted_at, tol, 1.0, status == "holds", f"held the turn without sliding up to the "
-                           f"lift-off of wheel {o.liftoff_wheel} at V|Omega| = {lifted_at:.4g} m/s^2, "
-                           f"{lifted_at / q:.3f}x the prediction (late; the ratio is an upper bound)", name,
-                           lifted_at / q)
-            if status == "unresolved" and ans.status != "unresolved":
-                ans = EngineAnswer("unresolved", ans.value, ans.tolerance, ans.detail + "; within the tolerance "
-                                   "of the lift-off that ended the turn", name, ans.margin, 1.0)
+            ans = late(q, lifted_at, tol, f"held the turn without sliding up to the lift-off of wheel "
+                       f"{o.liftoff_wheel} at V|Omega| = {lifted_at:.4g} m/s^2, {lifted_at / q:.3f}x the prediction",
+                       name, "the lift-off that ended the turn")
         elif obs is not None:
             ans = resolved(q / obs, tol, 1.0, None, f"slid ({o.sliding_onset_criterion}) at V|Omega| = {obs:.4g} "
                            "m/s^2", name)
@@ -369,12 +377,8 @@ def liftoff_answers(pred: RampPredictions, e: EngineEntry, case: str, engine: st
                                    f"V|Omega| = {slide:.4g} m/s^2, {slide / q:.3f}x the predicted lift-off",
                                    margin=slide / q)
             elif slide is not None and tol is not None:  # went past the predicted lift-off without one, then slid
-                late = (f"no lift-off up to the sliding onset at V|Omega| = {slide:.4g} m/s^2, {slide / q:.3f}x the "
-                        "predicted lift-off (late; the ratio is an upper bound)")
-                ans = resolved(q / slide, tol, 1.0, False, late, name, slide / q)
-                if ans.status == "fails" and q / slide >= 1 - tol.value:  # it slid at the lift-off, to resolution
-                    ans = EngineAnswer("unresolved", ans.value, ans.tolerance, late + "; within the tolerance of the "
-                                       "sliding onset that ended the ramp", name, ans.margin, 1.0)
+                ans = late(q, slide, tol, f"no lift-off up to the sliding onset at V|Omega| = {slide:.4g} m/s^2, "
+                           f"{slide / q:.3f}x the predicted lift-off", name, "the sliding onset that ended the ramp")
             else:
                 ans = EngineAnswer("censored", detail=f"the ramp ended at V|Omega| = {o.observed_until_VOmega:.4g} "
                                    "m/s^2 without a lift-off or a sliding onset")

@@ -7,13 +7,13 @@ import numpy as np
 import pandas as pd
 
 from reports.report.fig6 import ENGINE_STYLE, engines
-from robot import vocabulary as outcomes
+from robot import vocabulary
 
 EQ_LABEL = {"5": "Eq. (5)", "5-ext": "5-ext (ours)", "8": "Eq. (8)", "turn-limit": "The determinate turn limit",
             "13": "Eq. (13)", "13-ext": "13-ext (ours)"}
 EQ_ORDER = {"5": 0, "5-ext": 1, "8": 2, "turn-limit": 3, "13": 4, "13-ext": 5}
 # the verdict engines' names (compare's), and the Drake approximation that is only observed
-ENGINE_LABEL = {**outcomes.ENGINE_LABEL, "drake-sap": "Drake (sap)"}
+ENGINE_LABEL = {**vocabulary.ENGINE_LABEL, "drake-sap": "Drake (sap)"}
 FAMILY = {"boundary": "boundary family", "liftoff": "lift-off family", "free-wheel": "free-wheel turn"}
 
 
@@ -37,7 +37,7 @@ def verdict_count(v: pd.DataFrame) -> str:
     n = v["status"].value_counts()
     said = {"holds": "hold", "fails": "fail"}
     return f"{len(v)} engine verdicts: " + ", ".join(f"{int(n[k])} {said.get(k, k)}"
-                                                      for k in outcomes.STATUSES if n.get(k, 0))
+                                                      for k in vocabulary.STATUSES if n.get(k, 0))
 
 
 def tested(q: pd.DataFrame, v: pd.DataFrame, s: dict, b: pd.DataFrame, ramp_cases: set) -> str:
