@@ -39,8 +39,8 @@ def test_outputs_and_summary_keys(study):
                           "passed", "status"}
     assert on_disk["questions"]
     for q in on_disk["questions"]:
-        assert q["outcome"] in ("holds", "fails", "engines_disagree", "preempted", "censored"), q
-        assert q["engines"] and all(a["status"] in ("holds", "fails", "preempted", "censored")
+        assert q["outcome"] in ("holds", "fails", "engines_disagree", "unresolved", "preempted", "censored"), q
+        assert q["engines"] and all(a["status"] in ("holds", "fails", "unresolved", "preempted", "censored")
                                     for a in q["engines"].values()), q
     for b in on_disk["boundaries"]:
         assert {"limit_VOmega", "limit_binding", "equal_split_VOmega", "proportional_split_VOmega"} <= set(b)
