@@ -10,6 +10,7 @@ pipeline's) are relative moves of its observation, which no prediction depends o
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 
 import pandas as pd
@@ -84,12 +85,15 @@ def question_tolerances(row: RampRow, engine: str, base_frames: Mapping[str, pd.
                 comps.append(component(v.component_name, moved, f"{v.reference} vs {v.label}, this case{note}"))
         out[question_name(criterion, metric)] = combine(comps, ONSET_UNIT, engine)
     if row.family in boundaries.LIFTOFF_FAMILIES and entry.inner.window_s is not None:
+        # the other verdict engines' settle: the common window starts no earlier (`boundaries.common_window`)
+        others = max((e.inner.settle_s for name, e in row.engines.items() if name != engine
+                      and name in boundaries.VERDICT_ENGINES and e.inner.settle_s is not None), default=-math.inf)
         for criterion, metric in ERROR_QUESTIONS:
             value = getattr(entry.inner, inner_wheel.ERROR_FIELDS[criterion])
             if value is None:
                 continue
             frame = base_frames.get(engine)
-            moves = inner_wheel.window_moves(entry.inner, frame, criterion) if frame is not None else {}
+            moves = inner_wheel.window_moves(entry.inner, frame, criterion, others) if frame is not None else {}
             comps = [component(n, x, "this run", LOAD_UNIT) for n, x in moves.items()]
             for v in (v for v in entering if v.kind == "contact"):
                 for run in (r for r in mine if r.point.variant == v.label and r.errors is not None):

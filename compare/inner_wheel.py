@@ -106,15 +106,14 @@ def inner_wheel(p: Params, res: RunResult, obs: Observation) -> tuple[InnerWheel
     spread = tuple(settle_time(res, until, SETTLE_DECAY * k) for k in (1 / SETTLE_FACTOR, SETTLE_FACTOR))
     frame = error_frame(p, res)
     ext_N2 = metrics.eq5_on_engine_state(p, res, "5-ext")[1]
+    q_all, N2_all = np.abs(res["V_m_s"] * res["Omega_rad_s"]), res["N2_N"]
     out = {"settle_s": settle, "settle_spread_s": spread, "inner_trusted_until_s": until,
-           "ext_liftoff_executed_VOmega": _first_zero(np.abs(res["V_m_s"] * res["Omega_rad_s"]), ext_N2,
-                                                       res.t > settle)}
+           "ext_liftoff_executed_VOmega": _first_zero(q_all, ext_N2, res.t > settle)}
     sel = (res.t <= until) & (res.t >= settle)
     if sel.sum() < 10:
         return InnerWheel(**out), frame
-    N2 = res["N2_N"][sel]
+    N2 = N2_all[sel]
     out["inner_N_min_trusted_N"] = float(N2.min())
-    q_all, N2_all = np.abs(res["V_m_s"] * res["Omega_rad_s"]), res["N2_N"]
     fit = _extrapolate(p, q_all[sel], N2)
     if fit is not None:
         out["liftoff_extrapolated_VOmega"], out["liftoff_fit_VOmega"], out["liftoff_fit_slope_N_per_m_s2"] = fit
@@ -156,11 +155,12 @@ def on_window(inner: InnerWheel, frame: pd.DataFrame, start: float, end: float) 
                          **{field: largest(frame, f"err_{model}", start, end) for model, field in ERROR_FIELDS.items()})
 
 
-def window_moves(inner: InnerWheel, frame: pd.DataFrame, model: str) -> dict[str, float]:
+def window_moves(inner: InnerWheel, frame: pd.DataFrame, model: str, others_settle_s: float = -np.inf
+                 ) -> dict[str, float]:
     """How far the largest error of `model` ("5" or "5-ext") over the entry's window moves (fraction
     of Ns) when the derivative window is halved or doubled, when the log rate is halved and when the
-    settle threshold is halved or doubled (its start moves to `settle_spread_s`, never before the
-    other engines' start: the window stays common)."""
+    settle threshold is halved or doubled: this run's settle moves to `settle_spread_s`, and the
+    common window then starts at the later of it and the other engines' settle (`others_settle_s`)."""
     start, end = inner.window_s
     nominal = largest(frame, f"err_{model}", start, end)
     if nominal is None:
@@ -169,7 +169,7 @@ def window_moves(inner: InnerWheel, frame: pd.DataFrame, model: str) -> dict[str
     def move(values: list[float | None]) -> float:
         return max((abs(v - nominal) for v in values if v is not None), default=0.0)
 
-    shifted = [max(start, s) if s <= inner.settle_s else s for s in (inner.settle_spread_s or ())]
+    shifted = [max(others_settle_s, s) for s in (inner.settle_spread_s or ())]
     return {"pipeline: derivative window halved or doubled":
             move([largest(frame, f"err_{model}_window{k:g}", start, end) for k in WINDOW_FACTORS]),
             "pipeline: log rate halved": move([largest(frame, f"err_{model}_half_rate", start, end)]),

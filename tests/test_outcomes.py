@@ -283,3 +283,19 @@ def test_the_executed_liftoff_is_the_first_zero_of_the_predicted_load():
     q, N2 = np.array([1.0, 2.0, 3.0, 4.0]), np.array([3.0, 1.0, -1.0, -3.0])
     assert inner_wheel._first_zero(q, N2, np.ones(4, bool)) == pytest.approx(2.5)
     assert inner_wheel._first_zero(q, np.ones(4), np.ones(4, bool)) is None
+
+
+def test_the_settle_component_moves_the_common_window_only_where_this_engine_sets_its_start():
+    """Errors 0.02 before 0.3 s, 0.003 after. An engine that settled at 0.1 s in a window the other
+    engine starts at 0.4 s: its settle threshold halved or doubled (0.12 s, 0.08 s) moves nothing.
+    The engine that sets the start (0.4 s; 0.45 s and 0.25 s with the threshold halved or doubled)
+    moves it into the transient: 0.02 - 0.003 = 0.017 of Ns."""
+    frame = pd.DataFrame({"t_s": np.round(np.arange(0, 3.0, 0.01), 6)})
+    for col in ("err_5", "err_5_window0.5", "err_5_window2", "err_5_half_rate"):
+        frame[col] = np.where(frame["t_s"] < 0.3, 0.02, 0.003)
+    follower = InnerWheel(settle_s=0.1, settle_spread_s=(0.12, 0.08), window_s=(0.4, 2.9))
+    assert inner_wheel.window_moves(follower, frame, "5", 0.4)["window: settle threshold halved or doubled"] == 0.0
+    leader = InnerWheel(settle_s=0.4, settle_spread_s=(0.45, 0.25), window_s=(0.4, 2.9))
+    moves = inner_wheel.window_moves(leader, frame, "5", 0.1)
+    assert moves["window: settle threshold halved or doubled"] == pytest.approx(0.017)
+    assert moves["pipeline: derivative window halved or doubled"] == 0.0
